@@ -1,0 +1,43 @@
+cmake_minimum_required(VERSION 3.25)
+project(legcal VERSION 0.1.0 DESCRIPTION "IMU lever-arm calibration for smart training pants" LANGUAGES C CXX)
+
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+
+# Host parts (CLI, tools, tests) need the host's libraries; a cross build only builds what runs on the target.
+if(CMAKE_CROSSCOMPILING)
+  set(_legcal_host_default OFF)
+else()
+  set(_legcal_host_default ON)
+endif()
+option(LEGCAL_HOST "Build host parts: CLI, tools, tests, benchmarks" ${_legcal_host_default})
+option(LEGCAL_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+option(LEGCAL_BENCH "Build benchmarks (Google Benchmark, Ceres comparison)" ON)
+
+find_program(LEGCAL_CCACHE ccache)
+if(LEGCAL_CCACHE)
+  set(CMAKE_C_COMPILER_LAUNCHER ${LEGCAL_CCACHE})
+  set(CMAKE_CXX_COMPILER_LAUNCHER ${LEGCAL_CCACHE})
+endif()
+
+include(tools/cmake/LegcalWarnings.cmake)
+
+if(LEGCAL_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
+add_subdirectory(common)
+
+if(LEGCAL_HOST)
+  enable_testing()
+  add_subdirectory(host)
+  add_subdirectory(tools)
+  add_subdirectory(tests)
+endif()
+
+if(CMAKE_CROSSCOMPILING)
+  add_subdirectory(tests/target)
+endif()

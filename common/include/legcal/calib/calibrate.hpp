@@ -1,0 +1,351 @@
+// The calibration pipeline shared by the host and the hub: joint axes, the chosen method, the hinge convention,
+// uncertainty, excitation and a status that never calls an unobservable or unconverged result ok.
+#pragma once
+
+#include <cmath>
+#include <cstdint>
+#include <limits>
+
+#include "legcal/axes/axes.hpp"
+#include "legcal/calib/problems.hpp"
+#include "legcal/models/hinge.hpp"
+#include "legcal/observability/observability.hpp"
+#include "legcal/solver/lm.hpp"
+
+namespace legcal::calib {
+
+enum class Method : std::uint8_t {
+  kSeel,           ///< Seel et al.'s norm model (4), hip and knee solved separately; needs no orientation
+  kSeelCorrected,  ///< the same plus Seel's hinge correction (11)-(12), always applied
+  kRelative,       ///< closed-form least squares of the relative-orientation model (13)
+  kCoupled,        ///< the paper's method: (13) + coupling (15), Levenberg-Marquardt from the closed form
+  kAuto,           ///< legcal's pipeline: closed form of (13), then robust (Huber) LM refinement of (13)
+};
+
+[[nodiscard]] constexpr const char* to_string(Method m) noexcept {
+  switch (m) {
+    case Method::kSeel: return "seel";
+    case Method::kSeelCorrected: return "seel-corrected";
+    case Method::kRelative: return "relative";
+    case Method::kCoupled: return "coupled";
+    case Method::kAuto: return "auto";
+  }
+  return "unknown";
+}
+
+[[nodiscard]] constexpr bool needs_orientation(Method m) noexcept {
+  return m != Method::kSeel && m != Method::kSeelCorrected;
+}
+
+enum class CalibStatus : std::uint8_t {
+  kOk,
+  kInsufficientExcitation,  ///< solved, but some joint's worst 1-sigma exceeds the limit (see min_excitation)
+  kNoConvergence,           ///< the solver stopped without meeting a convergence test (see solver_status)
+  kNonFiniteInput,          ///< a NaN or Inf in the window
+  kNeedsOrientation,        ///< the method needs S_quat_* and the recording has none
+  kTooFewSamples,
+  kAxisEstimationFailed,    ///< joint axes could not be estimated (no rotation?) and were not given
+};
+
+[[nodiscard]] constexpr const char* to_string(CalibStatus s) noexcept {
+  switch (s) {
+    case CalibStatus::kOk: return "ok";
+    case CalibStatus::kInsufficientExcitation: return "insufficient_excitation";
+    case CalibStatus::kNoConvergence: return "no_convergence";
+    case CalibStatus::kNonFiniteInput: return "non_finite_input";
+    case CalibStatus::kNeedsOrientation: return "needs_orientation";
+    case CalibStatus::kTooFewSamples: return "too_few_samples";
+    case CalibStatus::kAxisEstimationFailed: return "axis_estimation_failed";
+  }
+  return "unknown";
+}
+
+enum class KneeModel : std::uint8_t {
+  kAuto,       ///< hinge when the relative rate is almost all about one axis (hinge_fraction_threshold)
+  kHinge,      ///< 1 DOF: the along-axis component is unobservable and set by the convention
+  kSpherical,  ///< 3 DOF: the along-axis component is estimated
+};
+
+template <typename S>
+struct GivenAxis {
+  bool given = false;
+  Vec3<S> axis = Vec3<S>::Zero();
+};
+
+template <typename S>
+struct CalibOptions {
+  Method method = Method::kAuto;
+  GivenAxis<S> hip_axis_b;   ///< hip flexion axis in B
+  GivenAxis<S> knee_axis_b;  ///< knee axis in B (give both or neither of the knee axes)
+  GivenAxis<S> knee_axis_c;
+  KneeModel knee_model = KneeModel::kAuto;
+  S hinge_fraction_threshold = S(0.9);
+  /// The hinge convention (models/hinge.hpp) on every method's knee vectors. Off only to reproduce the paper's
+  /// uncorrected Seel column.
+  bool apply_hinge_convention = true;
+  S coupling_sigma_m = S(0.01);      ///< how far (15) lets the hip-knee vector leave the axes' plane
+  S excitation_reference_m = S(0.005);
+  S min_excitation = S(0.25);        ///< below: insufficient_excitation (worst 1-sigma > 2 cm by default)
+  LeverArms<S> initial;              ///< start of the Seel solves, and of the coupled solve if coupled_from_initial
+  bool coupled_from_initial = false;
+  int max_iterations = 100;
+  S robust_scale_sigmas = S(2);      ///< Huber knee at this many residual sigmas (auto)
+};
+
+template <typename S>
+struct CalibResult {
+  CalibStatus status = CalibStatus::kTooFewSamples;
+  Method method = Method::kAuto;  ///< the method that ran
+  solver::Status solver_status = solver::Status::kNoResiduals;
+  LeverArms<S> lever;
+  LeverArms<S> std_m;  ///< 1-sigma; the knee's along-axis part is excluded when the convention applies
+  Vec3<S> hip_axis_b = Vec3<S>::Zero();
+  Vec3<S> knee_axis_b = Vec3<S>::Zero();
+  Vec3<S> knee_axis_c = Vec3<S>::Zero();
+  bool hip_axis_estimated = false;
+  bool hip_axis_from_isolation = false;
+  bool knee_axis_estimated = false;
+  S knee_hinge_fraction = S(0);
+  bool knee_is_hinge = true;
+  bool hinge_convention_applied = false;
+  S knee_along_axis_shift_m = S(0);  ///< what the convention removed
+  S excitation_hip = S(0);
+  S excitation_knee = S(0);
+  int iterations = 0;
+  S initial_cost = S(0);
+  S final_cost = S(0);
+  S residual_rms = S(0);  ///< per scalar residual (m/s^2)
+  std::uint32_t frames = 0;
+  obs::Observability<S, 12> observability;
+  [[nodiscard]] bool ok() const noexcept { return status == CalibStatus::kOk; }
+};
+
+namespace detail {
+
+template <typename S, int N>
+[[nodiscard]] VecN<S, N> solve_psd(const MatN<S, N>& a, const VecN<S, N>& b) noexcept {
+  // Eigen-based pseudo-inverse: a rank-deficient joint yields the minimum-norm solution, never NaN.
+  const Eigen::SelfAdjointEigenSolver<MatN<S, N>> es(a);
+  const S tol = es.eigenvalues()(N - 1) * obs::default_rank_tolerance<S>();
+  VecN<S, N> coeff = es.eigenvectors().transpose() * b;
+  for (int i = 0; i < N; ++i) {
+    coeff(i) = es.eigenvalues()(i) > tol ? coeff(i) / es.eigenvalues()(i) : S(0);
+  }
+  return es.eigenvectors() * coeff;
+}
+
+/// Minimises |M x - b|^2 subject to c.x = 0 (c unit): x = argmin over the complement of c.
+template <typename S>
+[[nodiscard]] VecN<S, 6> solve_constrained(const LinearNormal<S>& ln, const VecN<S, 6>& c) noexcept {
+  const MatN<S, 6> p = MatN<S, 6>::Identity() - c * c.transpose();
+  const S scale = ln.mtm.trace() / S(6);
+  const MatN<S, 6> a = p * ln.mtm * p + scale * c * c.transpose();
+  return solve_psd<S, 6>(a, p * ln.mtb);
+}
+
+template <typename S>
+[[nodiscard]] S linear_cost(const LinearNormal<S>& ln, const VecN<S, 6>& x) noexcept {
+  return S(0.5) * (x.dot(ln.mtm * x) - S(2) * x.dot(ln.mtb) + ln.btb);
+}
+
+[[nodiscard]] inline int status_rank(solver::Status s) noexcept { return solver::converged(s) ? 0 : 1; }
+
+}  // namespace detail
+
+/// Runs one calibration over a preprocessed window (calib/preprocess.hpp).
+template <typename S>
+[[nodiscard]] CalibResult<S> calibrate(Span<const KinFrame<S>> frames, S rate_hz, bool has_orientation,
+                                       const CalibOptions<S>& opt) noexcept {
+  CalibResult<S> r;
+  r.method = opt.method;
+  r.frames = static_cast<std::uint32_t>(frames.size());
+  if (frames.size() < 100) {
+    r.status = CalibStatus::kTooFewSamples;
+    return r;
+  }
+  for (const KinFrame<S>& f : frames) {
+    for (const ImuKin<S>& s : f.imu) {
+      if (!s.acc_mps2.allFinite() || !s.gyr_rad_s.allFinite() || !s.alpha_rad_s2.allFinite() ||
+          !s.q_gs.coeffs().allFinite()) {
+        r.status = CalibStatus::kNonFiniteInput;
+        return r;
+      }
+    }
+  }
+  if (needs_orientation(opt.method) && !has_orientation) {
+    r.status = CalibStatus::kNeedsOrientation;
+    return r;
+  }
+
+  // Joint axes.
+  if (opt.knee_axis_b.given && opt.knee_axis_c.given) {
+    r.knee_axis_b = opt.knee_axis_b.axis.normalized();
+    r.knee_axis_c = opt.knee_axis_c.axis.normalized();
+    if (has_orientation) {
+      // The fraction still tells hinge from 3-DOF knee.
+      S along = S(0);
+      S total = S(0);
+      for (const KinFrame<S>& f : frames) {
+        const Mat3<S> r_cb = kin::relative_rotation(f[ImuId::kC].q_gs, f[ImuId::kB].q_gs);
+        const Vec3<S> w_rel = f[ImuId::kC].gyr_rad_s - r_cb * f[ImuId::kB].gyr_rad_s;
+        along += w_rel.dot(r.knee_axis_c) * w_rel.dot(r.knee_axis_c);
+        total += w_rel.squaredNorm();
+      }
+      r.knee_hinge_fraction = total > S(0) ? along / total : S(0);
+    }
+  } else {
+    const axes::KneeAxis<S> knee = axes::estimate_knee_axis(frames, has_orientation);
+    if (knee.status != axes::AxisStatus::kOk) {
+      r.status = CalibStatus::kAxisEstimationFailed;
+      return r;
+    }
+    r.knee_axis_b = knee.axis_b;
+    r.knee_axis_c = knee.axis_c;
+    r.knee_hinge_fraction = knee.hinge_fraction;
+    r.knee_axis_estimated = true;
+  }
+  switch (opt.knee_model) {
+    case KneeModel::kHinge: r.knee_is_hinge = true; break;
+    case KneeModel::kSpherical: r.knee_is_hinge = false; break;
+    case KneeModel::kAuto:
+      // Without orientations the fraction is unknown; a knee is a hinge to first order.
+      r.knee_is_hinge = !has_orientation || r.knee_hinge_fraction >= opt.hinge_fraction_threshold;
+      break;
+  }
+  if (opt.hip_axis_b.given) {
+    r.hip_axis_b = opt.hip_axis_b.axis.normalized();
+  } else {
+    const axes::HipAxis<S> hip = axes::estimate_hip_flexion_axis(frames, rate_hz, r.knee_axis_b, has_orientation);
+    if (hip.status == axes::AxisStatus::kOk) {
+      r.hip_axis_b = hip.axis_b;
+      r.hip_axis_estimated = true;
+      r.hip_axis_from_isolation = hip.from_isolation_phase;
+    } else if (opt.method == Method::kCoupled) {
+      r.status = CalibStatus::kAxisEstimationFailed;
+      return r;
+    }
+  }
+  const VecN<S, 12> hinge_dir = models::hinge_null_direction(r.knee_axis_b, r.knee_axis_c);
+  const bool convention = opt.method == Method::kSeelCorrected || (opt.apply_hinge_convention && r.knee_is_hinge);
+
+  // Solve.
+  VecN<S, 12> x = opt.initial.stacked();
+  MatN<S, 12> h = MatN<S, 12>::Zero();  // J^T J of the data (and constraint) residuals at the solution
+  solver::Options<S> so;
+  so.max_iterations = opt.max_iterations;
+  if (opt.method == Method::kSeel || opt.method == Method::kSeelCorrected) {
+    solver::LevenbergMarquardt<S, 6> lm(so);
+    VecN<S, 6> xh = x.template head<6>();
+    const auto sh = lm.solve(SeelJointProblem<S>(frames, Joint::kHip), xh);
+    h.template block<6, 6>(0, 0) = lm.normal_equations().jtj();
+    VecN<S, 6> xk = x.template tail<6>();
+    const auto sk = lm.solve(SeelJointProblem<S>(frames, Joint::kKnee), xk);
+    h.template block<6, 6>(6, 6) = lm.normal_equations().jtj();
+    x << xh, xk;
+    r.solver_status = detail::status_rank(sh.status) >= detail::status_rank(sk.status) ? sh.status : sk.status;
+    r.iterations = sh.iterations + sk.iterations;
+    r.initial_cost = sh.initial_cost + sk.initial_cost;
+    r.final_cost = sh.final_cost + sk.final_cost;
+    r.residual_rms = std::sqrt(S(2) * r.final_cost / S(sh.residual_count + sk.residual_count));
+  } else {
+    const LinearNormal<S> hip = accumulate_relative_linear(frames, Joint::kHip);
+    const LinearNormal<S> knee = accumulate_relative_linear(frames, Joint::kKnee);
+    const VecN<S, 6> xh = detail::solve_psd<S, 6>(hip.mtm, hip.mtb);
+    const VecN<S, 6> knee_c = hinge_dir.template tail<6>().normalized();
+    const VecN<S, 6> xk =
+        convention ? detail::solve_constrained(knee, knee_c) : detail::solve_psd<S, 6>(knee.mtm, knee.mtb);
+    VecN<S, 12> x_lin;
+    x_lin << xh, xk;
+    const S lin_cost = detail::linear_cost(hip, xh) + detail::linear_cost(knee, xk);
+    const std::uint32_t rows = hip.rows + knee.rows;
+    const S sigma_a = std::sqrt(S(2) * lin_cost / S(rows > 12 ? rows - 12 : 1));
+    r.initial_cost = lin_cost;
+    r.final_cost = lin_cost;
+    r.residual_rms = sigma_a;
+    h.template block<6, 6>(0, 0) = hip.mtm;
+    h.template block<6, 6>(6, 6) = knee.mtm;
+    x = x_lin;
+    r.solver_status = solver::Status::kConvergedGradient;  // closed form: exact minimiser
+    if (opt.method == Method::kCoupled || opt.method == Method::kAuto) {
+      RelativeProblemConfig<S> pc;
+      if (opt.method == Method::kCoupled) {
+        pc.use_coupling = true;
+        const Vec3<S> n_p1 = r.hip_axis_b.cross(r.knee_axis_b);
+        pc.n_p1 = n_p1.norm() > S(1e-6) ? Vec3<S>(n_p1.normalized()) : Vec3<S>::Zero();
+        // Express (15) in the units of the data residuals: (15b) is a distance, sigma_c; (15a) is that distance
+        // times |l_mn| |n_P2| at the start point.
+        const Vec3<S> l_mb = x.template segment<3>(3);
+        const Vec3<S> l_nb = x.template segment<3>(6);
+        pc.weight_15b = sigma_a / opt.coupling_sigma_m;
+        const S scale15a = (l_mb - l_nb).norm() * l_mb.cross(l_nb).norm();
+        pc.weight_15a = scale15a > S(1e-6) ? pc.weight_15b / scale15a : S(0);
+        if (opt.coupled_from_initial) {
+          x = opt.initial.stacked();
+        }
+      } else {
+        so.loss = solver::Loss::kHuber;
+        so.loss_scale = opt.robust_scale_sigmas * sigma_a * std::sqrt(S(3));
+      }
+      if (convention) {
+        // Keeps the along-axis direction well posed; the convention below sets it exactly.
+        pc.hinge_prior_weight = std::sqrt(h.trace() / S(12)) * S(1e-3);
+        pc.knee_axis_b = r.knee_axis_b;
+        pc.knee_axis_c = r.knee_axis_c;
+      }
+      solver::LevenbergMarquardt<S, 12> lm(so);
+      const auto summary = lm.solve(RelativeProblem<S>(frames, pc), x);
+      r.solver_status = summary.status;
+      r.iterations = summary.iterations;
+      r.initial_cost = summary.initial_cost;
+      r.final_cost = summary.final_cost;
+      h = lm.normal_equations().jtj();
+      r.residual_rms = std::sqrt(S(2) * summary.final_cost / S(summary.residual_count));
+    }
+  }
+
+  LeverArms<S> lever = LeverArms<S>::from_stacked(x);
+  if (convention) {
+    const auto hc = models::hinge_closest_point(lever.l_nb_m, lever.l_nc_m, r.knee_axis_b, r.knee_axis_c);
+    lever.l_nb_m = hc.l_nb_m;
+    lever.l_nc_m = hc.l_nc_m;
+    r.knee_along_axis_shift_m = hc.shift_m;
+    r.hinge_convention_applied = true;
+  }
+  r.lever = lever;
+
+  // Uncertainty. sigma^2 from the residuals; under the convention, the along-axis direction is fixed by
+  // definition, so the covariance is that of the constrained estimate.
+  const S sigma2 = r.residual_rms * r.residual_rms;
+  MatN<S, 12> fim = sigma2 > S(0) ? MatN<S, 12>(h / sigma2) : h;
+  S pin = S(0);
+  if (convention) {
+    const MatN<S, 12> p = MatN<S, 12>::Identity() - hinge_dir * hinge_dir.transpose();
+    pin = fim.trace();
+    fim = p * fim * p + pin * hinge_dir * hinge_dir.transpose();
+  }
+  r.observability = obs::analyze_fim<S, 12>(fim, obs::default_rank_tolerance<S>());
+  if (convention && pin > S(0)) {
+    r.observability.covariance -= hinge_dir * hinge_dir.transpose() / pin;
+    for (int i = 0; i < 12; ++i) {
+      if (std::isfinite(r.observability.std(i))) {
+        r.observability.std(i) = std::sqrt(std::max(r.observability.covariance(i, i), S(0)));
+      }
+    }
+  }
+  r.std_m = LeverArms<S>::from_stacked(r.observability.std);
+  r.excitation_hip = obs::excitation_score(r.observability, 0, opt.excitation_reference_m);
+  r.excitation_knee = obs::excitation_score(r.observability, 6, opt.excitation_reference_m);
+
+  if (!x.allFinite()) {
+    r.status = CalibStatus::kNoConvergence;
+  } else if (!solver::converged(r.solver_status)) {
+    r.status = CalibStatus::kNoConvergence;
+  } else if (r.excitation_hip < opt.min_excitation || r.excitation_knee < opt.min_excitation) {
+    r.status = CalibStatus::kInsufficientExcitation;
+  } else {
+    r.status = CalibStatus::kOk;
+  }
+  return r;
+}
+
+}  // namespace legcal::calib

@@ -1,0 +1,161 @@
+// Least-squares problems over a window of KinFrames, in the solver's streaming Problem form (solver/lm.hpp).
+// Parameter order is always LeverArms order: [l_mA, l_mB, l_nB, l_nC] for 12, or [l_1, l_2] of one joint for 6.
+#pragma once
+
+#include "legcal/models/coupling.hpp"
+#include "legcal/models/relative.hpp"
+#include "legcal/models/seel.hpp"
+#include "legcal/util/span.hpp"
+
+namespace legcal::calib {
+
+/// Seel's norm model for one joint: hip uses IMUs (A, B), knee (B, C). x = [l_first; l_second].
+template <typename S>
+class SeelJointProblem {
+ public:
+  SeelJointProblem(Span<const KinFrame<S>> frames, Joint joint) noexcept : frames_(frames), joint_(joint) {}
+
+  template <class Sink>
+  void evaluate(const VecN<S, 6>& x, Sink& sink) const noexcept {
+    const ImuId first = joint_ == Joint::kHip ? ImuId::kA : ImuId::kB;
+    const ImuId second = joint_ == Joint::kHip ? ImuId::kB : ImuId::kC;
+    const Vec3<S> l1 = x.template head<3>();
+    const Vec3<S> l2 = x.template tail<3>();
+    for (const KinFrame<S>& f : frames_) {
+      const auto r = models::seel_residual(f[first], f[second], l1, l2);
+      if (sink.wants_jacobian()) {
+        sink.add_scalar(r.e, r.de_dx);
+      } else {
+        sink.add_scalar(r.e);
+      }
+    }
+  }
+
+ private:
+  Span<const KinFrame<S>> frames_;
+  Joint joint_;
+};
+
+/// Options of the 12-parameter relative-orientation problem (13a) + (13b), optionally coupled by (15).
+template <typename S>
+struct RelativeProblemConfig {
+  bool use_coupling = false;
+  Vec3<S> n_p1 = Vec3<S>::Zero();  ///< unit normal of the plane of hip flexion axis and knee axis, in B
+  S weight_15a = S(0);             ///< multiplies (15a) (m^3) so it reads in acceleration units
+  S weight_15b = S(0);             ///< multiplies (15b) (m)
+  /// Pins the knee's along-axis component to the hinge convention (models/hinge.hpp) when weight > 0.
+  S hinge_prior_weight = S(0);
+  Vec3<S> knee_axis_b = Vec3<S>::Zero();
+  Vec3<S> knee_axis_c = Vec3<S>::Zero();
+};
+
+template <typename S>
+class RelativeProblem {
+ public:
+  RelativeProblem(Span<const KinFrame<S>> frames, const RelativeProblemConfig<S>& config) noexcept
+      : frames_(frames), config_(config) {}
+
+  template <class Sink>
+  void evaluate(const VecN<S, 12>& x, Sink& sink) const noexcept {
+    const Vec3<S> l_ma = x.template segment<3>(0);
+    const Vec3<S> l_mb = x.template segment<3>(3);
+    const Vec3<S> l_nb = x.template segment<3>(6);
+    const Vec3<S> l_nc = x.template segment<3>(9);
+    Eigen::Matrix<S, 3, 12> j = Eigen::Matrix<S, 3, 12>::Zero();
+    for (const KinFrame<S>& f : frames_) {
+      const Mat3<S> r_ab = kin::relative_rotation(f[ImuId::kA].q_gs, f[ImuId::kB].q_gs);
+      const Mat3<S> r_cb = kin::relative_rotation(f[ImuId::kC].q_gs, f[ImuId::kB].q_gs);
+      const auto hip = models::relative_residual(f[ImuId::kA], f[ImuId::kB], r_ab, l_ma, l_mb);
+      const auto knee = models::relative_residual(f[ImuId::kC], f[ImuId::kB], r_cb, l_nc, l_nb);
+      // Each joint is its own residual block, so a robust loss down-weights one joint's outlier, not both.
+      if (sink.wants_jacobian()) {
+        j.setZero();
+        j.template block<3, 6>(0, 0) = hip.de_dx;
+        sink.add(hip.e, j);
+        j.setZero();
+        j.template block<3, 3>(0, 9) = knee.de_dx.template leftCols<3>();
+        j.template block<3, 3>(0, 6) = knee.de_dx.template rightCols<3>();
+        sink.add(knee.e, j);
+      } else {
+        sink.add(hip.e);
+        sink.add(knee.e);
+      }
+    }
+    if (config_.use_coupling) {
+      const auto c = models::coupling_residual(config_.n_p1, l_mb, l_nb);
+      VecN<S, 4> w;
+      w << config_.weight_15a, config_.weight_15a, config_.weight_15a, config_.weight_15b;
+      const VecN<S, 4> e = w.cwiseProduct(c.e);
+      if (sink.wants_jacobian()) {
+        Eigen::Matrix<S, 4, 12> jc = Eigen::Matrix<S, 4, 12>::Zero();
+        jc.template block<4, 6>(0, 3) = w.asDiagonal() * c.de_dx;
+        sink.add_exact(e, jc);
+      } else {
+        sink.add_exact(e);
+      }
+    }
+    if (config_.hinge_prior_weight > S(0)) {
+      Eigen::Matrix<S, 1, 12> jh = Eigen::Matrix<S, 1, 12>::Zero();
+      jh.template segment<3>(6) = config_.hinge_prior_weight * config_.knee_axis_b.transpose();
+      jh.template segment<3>(9) = config_.hinge_prior_weight * config_.knee_axis_c.transpose();
+      const VecN<S, 1> e(jh.dot(x));
+      sink.add_exact(e, jh);
+    }
+  }
+
+ private:
+  Span<const KinFrame<S>> frames_;
+  RelativeProblemConfig<S> config_;
+};
+
+/// Closed-form least squares of (13) for one joint: accumulates M^T M and M^T b over the window (one pass).
+template <typename S>
+struct LinearNormal {
+  MatN<S, 6> mtm = MatN<S, 6>::Zero();
+  VecN<S, 6> mtb = VecN<S, 6>::Zero();
+  S btb = S(0);
+  std::uint32_t rows = 0;
+};
+
+/// Hip: x = [l_mA; l_mB]. Knee: x = [l_nB; l_nC] (note: B first, matching LeverArms order).
+template <typename S>
+[[nodiscard]] LinearNormal<S> accumulate_relative_linear(Span<const KinFrame<S>> frames, Joint joint) noexcept {
+  LinearNormal<S> total;
+  LinearNormal<S> chunk;
+  int in_chunk = 0;
+  for (const KinFrame<S>& f : frames) {
+    Eigen::Matrix<S, 3, 6> m;
+    Vec3<S> b;
+    if (joint == Joint::kHip) {
+      const Mat3<S> r_ab = kin::relative_rotation(f[ImuId::kA].q_gs, f[ImuId::kB].q_gs);
+      m.template leftCols<3>() = -kin::k_matrix(f[ImuId::kA]);
+      m.template rightCols<3>() = r_ab * kin::k_matrix(f[ImuId::kB]);
+      b = models::relative_rhs(f[ImuId::kA], f[ImuId::kB], r_ab);
+    } else {
+      const Mat3<S> r_cb = kin::relative_rotation(f[ImuId::kC].q_gs, f[ImuId::kB].q_gs);
+      m.template leftCols<3>() = r_cb * kin::k_matrix(f[ImuId::kB]);
+      m.template rightCols<3>() = -kin::k_matrix(f[ImuId::kC]);
+      b = models::relative_rhs(f[ImuId::kC], f[ImuId::kB], r_cb);
+    }
+    chunk.mtm.template selfadjointView<Eigen::Upper>().rankUpdate(m.transpose());
+    chunk.mtb.noalias() += m.transpose() * b;
+    chunk.btb += b.squaredNorm();
+    chunk.rows += 3;
+    if (++in_chunk == 64) {  // chunked sums keep float accurate over long windows
+      total.mtm += chunk.mtm;
+      total.mtb += chunk.mtb;
+      total.btb += chunk.btb;
+      total.rows += chunk.rows;
+      chunk = LinearNormal<S>();
+      in_chunk = 0;
+    }
+  }
+  total.mtm += chunk.mtm;
+  total.mtb += chunk.mtb;
+  total.btb += chunk.btb;
+  total.rows += chunk.rows;
+  total.mtm.template triangularView<Eigen::StrictlyLower>() = total.mtm.transpose();
+  return total;
+}
+
+}  // namespace legcal::calib

@@ -1,0 +1,55 @@
+// Host-side calibration: turns a CSV recording into the common/ pipeline's input, runs it, and reports.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "legcal/calib/calibrate.hpp"
+#include "legcal/calib/preprocess.hpp"
+#include "legcal/io/recording.hpp"
+
+namespace legcal::host {
+
+template <typename S>
+struct FrameWindow {
+  std::vector<KinFrame<S>> frames;
+  S rate_hz = S(0);
+  bool has_orientation = false;
+};
+
+/// Checks that A, B and C are all present and the sampling is uniform enough for fixed-step filters
+/// (every step within 25 % of the median), then converts to frames (alpha not yet computed).
+template <typename S>
+[[nodiscard]] Expected<FrameWindow<S>, std::string> to_frames(const io::Recording& rec);
+
+template <typename S>
+struct PipelineOptions {
+  calib::PreprocessOptions<S> preprocess;
+  calib::CalibOptions<S> calib;
+};
+
+template <typename S>
+struct PipelineResult {
+  calib::CalibResult<S> result;
+  S input_rate_hz = S(0);
+  S solver_rate_hz = S(0);
+  std::size_t input_frames = 0;
+};
+
+/// to_frames + preprocess + calibrate. Errors are input problems; a solved-but-not-ok calibration is a result.
+template <typename S>
+[[nodiscard]] Expected<PipelineResult<S>, std::string> run_pipeline(const io::Recording& rec,
+                                                                     const PipelineOptions<S>& options);
+
+/// The result JSON documented in the README ("legcal calibrate").
+[[nodiscard]] nlohmann::json result_to_json(const PipelineResult<double>& r, const PipelineOptions<double>& options);
+
+/// Human-readable summary (a few lines).
+[[nodiscard]] std::string result_summary(const PipelineResult<double>& r);
+
+/// Parses "x,y,z" into a vector; false on malformed input or a zero vector.
+[[nodiscard]] bool parse_axis(const std::string& text, Vec3<double>* out);
+
+}  // namespace legcal::host

@@ -1,0 +1,204 @@
+#include "legcal/host/calibration.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <sstream>
+
+namespace legcal::host {
+
+template <typename S>
+Expected<FrameWindow<S>, std::string> to_frames(const io::Recording& rec) {
+  for (std::size_t s = 0; s < io::kImuCount; ++s) {
+    if (!rec.has_imu[s]) {
+      return make_unexpected(std::string("recording has no IMU ") + io::kImuLetters[s] +
+                             " (calibration needs A = pelvis, B = thigh and C = shank)");
+    }
+  }
+  if (rec.size() < 3) {
+    return make_unexpected(std::string("recording has fewer than 3 samples"));
+  }
+  std::vector<double> dt(rec.size() - 1);
+  for (std::size_t i = 0; i + 1 < rec.size(); ++i) {
+    dt[i] = rec.t_s[i + 1] - rec.t_s[i];
+  }
+  std::vector<double> sorted = dt;
+  std::nth_element(sorted.begin(), sorted.begin() + static_cast<std::ptrdiff_t>(sorted.size() / 2), sorted.end());
+  const double median = sorted[sorted.size() / 2];
+  for (std::size_t i = 0; i < dt.size(); ++i) {
+    if (std::abs(dt[i] - median) > 0.25 * median) {
+      char buf[160];
+      std::snprintf(buf, sizeof buf,
+                    "non-uniform sampling: step %.6g s between samples %zu and %zu, median step %.6g s "
+                    "(resample the recording first)",
+                    dt[i], i + 1, i + 2, median);
+      return make_unexpected(std::string(buf));
+    }
+  }
+  FrameWindow<S> w;
+  w.rate_hz = static_cast<S>(1.0 / median);
+  w.has_orientation = rec.has_quat[0] && rec.has_quat[1] && rec.has_quat[2];
+  w.frames.resize(rec.size());
+  for (std::size_t i = 0; i < rec.size(); ++i) {
+    for (std::size_t s = 0; s < io::kImuCount; ++s) {
+      const io::ImuRow& row = rec.rows[i][s];
+      ImuKin<S>& k = w.frames[i].imu[s];
+      k.acc_mps2 = Vec3<double>(row.acc_mps2[0], row.acc_mps2[1], row.acc_mps2[2]).cast<S>();
+      k.gyr_rad_s = Vec3<double>(row.gyr_rad_s[0], row.gyr_rad_s[1], row.gyr_rad_s[2]).cast<S>();
+      if (w.has_orientation) {
+        k.q_gs = Quat<double>(row.quat_wxyz[0], row.quat_wxyz[1], row.quat_wxyz[2], row.quat_wxyz[3])
+                     .normalized()
+                     .cast<S>();
+      }
+    }
+  }
+  return w;
+}
+
+template <typename S>
+Expected<PipelineResult<S>, std::string> run_pipeline(const io::Recording& rec, const PipelineOptions<S>& options) {
+  auto window = to_frames<S>(rec);
+  if (!window) {
+    return make_unexpected(window.error());
+  }
+  std::vector<KinFrame<S>> pre(calib::preprocess_max_output(window->frames.size()));
+  const auto count = calib::preprocess<S>(Span<const KinFrame<S>>(window->frames.data(), window->frames.size()),
+                                          window->rate_hz, options.preprocess, Span<KinFrame<S>>(pre));
+  if (!count) {
+    return make_unexpected(std::string("preprocessing: ") + calib::to_string(count.error()));
+  }
+  pre.resize(*count);
+  PipelineResult<S> out;
+  out.input_rate_hz = window->rate_hz;
+  out.solver_rate_hz = options.preprocess.output_rate_hz > S(0) ? options.preprocess.output_rate_hz : window->rate_hz;
+  out.input_frames = window->frames.size();
+  out.result = calib::calibrate<S>(Span<const KinFrame<S>>(pre.data(), pre.size()), out.solver_rate_hz,
+                                   window->has_orientation, options.calib);
+  return out;
+}
+
+template Expected<FrameWindow<double>, std::string> to_frames<double>(const io::Recording&);
+template Expected<FrameWindow<float>, std::string> to_frames<float>(const io::Recording&);
+template Expected<PipelineResult<double>, std::string> run_pipeline<double>(const io::Recording&,
+                                                                            const PipelineOptions<double>&);
+template Expected<PipelineResult<float>, std::string> run_pipeline<float>(const io::Recording&,
+                                                                          const PipelineOptions<float>&);
+
+namespace {
+
+nlohmann::json vec(const Vec3<double>& v) { return nlohmann::json::array({v.x(), v.y(), v.z()}); }
+
+nlohmann::json vec_or_null(const Vec3<double>& v) {
+  nlohmann::json j = nlohmann::json::array();
+  for (int i = 0; i < 3; ++i) {
+    if (std::isfinite(v(i))) {
+      j.push_back(v(i));
+    } else {
+      j.push_back(nullptr);  // JSON has no infinity: null means "not observable"
+    }
+  }
+  return j;
+}
+
+const char* differentiator_name(calib::Differentiator d) {
+  return d == calib::Differentiator::kFivePoint ? "five-point" : "savitzky-golay";
+}
+
+}  // namespace
+
+nlohmann::json result_to_json(const PipelineResult<double>& p, const PipelineOptions<double>& options) {
+  const calib::CalibResult<double>& r = p.result;
+  nlohmann::json j;
+  j["method"] = calib::to_string(r.method);
+  j["status"] = calib::to_string(r.status);
+  j["solver_status"] = solver::to_string(r.solver_status);
+  j["l_mA"] = vec(r.lever.l_ma_m);
+  j["l_mB"] = vec(r.lever.l_mb_m);
+  j["l_nB"] = vec(r.lever.l_nb_m);
+  j["l_nC"] = vec(r.lever.l_nc_m);
+  j["std"] = {{"l_mA", vec_or_null(r.std_m.l_ma_m)},
+              {"l_mB", vec_or_null(r.std_m.l_mb_m)},
+              {"l_nB", vec_or_null(r.std_m.l_nb_m)},
+              {"l_nC", vec_or_null(r.std_m.l_nc_m)}};
+  j["hip_axis_B"] = vec(r.hip_axis_b);
+  j["knee_axis_B"] = vec(r.knee_axis_b);
+  j["knee_axis_C"] = vec(r.knee_axis_c);
+  j["excitation"] = {{"hip", r.excitation_hip}, {"knee", r.excitation_knee}};
+  j["iterations"] = r.iterations;
+  j["initial_cost"] = r.initial_cost;
+  j["final_cost"] = r.final_cost;
+  j["residual_rms"] = r.residual_rms;
+  j["knee"] = {{"model", r.knee_is_hinge ? "hinge" : "spherical"},
+               {"hinge_fraction", r.knee_hinge_fraction},
+               {"convention", r.hinge_convention_applied ? "closest_point" : "none"},
+               {"along_axis_shift_m", r.knee_along_axis_shift_m}};
+  j["axes_source"] = {{"hip", r.hip_axis_estimated ? (r.hip_axis_from_isolation ? "isolation_phase" : "whole_window")
+                                                   : "given"},
+                      {"knee", r.knee_axis_estimated ? "estimated" : "given"}};
+  const auto& o = r.observability;
+  nlohmann::json weakest = nlohmann::json::array();
+  for (const auto& t : obs::main_terms<double, 12>(o.weakest_direction())) {
+    if (t.index >= 0) {
+      weakest.push_back({{"param", kLeverArmParamNames[static_cast<std::size_t>(t.index)]}, {"weight", t.weight}});
+    }
+  }
+  j["observability"] = {{"rank", o.rank},
+                        {"condition_number", std::isfinite(o.condition_number) ? nlohmann::json(o.condition_number)
+                                                                               : nlohmann::json(nullptr)},
+                        {"fim_eigenvalues", std::vector<double>(o.eigenvalues.data(), o.eigenvalues.data() + 12)},
+                        {"weakest_direction", weakest}};
+  j["window"] = {{"input_frames", p.input_frames},
+                 {"input_rate_hz", p.input_rate_hz},
+                 {"solver_frames", r.frames},
+                 {"solver_rate_hz", p.solver_rate_hz},
+                 {"differentiator", differentiator_name(options.preprocess.differentiator)},
+                 {"sg_window_s", options.preprocess.sg_window_s}};
+  return j;
+}
+
+std::string result_summary(const PipelineResult<double>& p) {
+  const calib::CalibResult<double>& r = p.result;
+  std::ostringstream s;
+  char buf[200];
+  std::snprintf(buf, sizeof buf, "method %s: %s (solver %s, %d iterations, residual rms %.4g m/s^2)\n",
+                calib::to_string(r.method), calib::to_string(r.status), solver::to_string(r.solver_status),
+                r.iterations, r.residual_rms);
+  s << buf;
+  const struct {
+    const char* name;
+    const Vec3<double>& l;
+    const Vec3<double>& sd;
+  } rows[] = {{"l_mA", r.lever.l_ma_m, r.std_m.l_ma_m},
+              {"l_mB", r.lever.l_mb_m, r.std_m.l_mb_m},
+              {"l_nB", r.lever.l_nb_m, r.std_m.l_nb_m},
+              {"l_nC", r.lever.l_nc_m, r.std_m.l_nc_m}};
+  for (const auto& row : rows) {
+    std::snprintf(buf, sizeof buf, "  %s = [%+8.4f %+8.4f %+8.4f] m   1-sigma [%.1f %.1f %.1f] mm\n", row.name,
+                  row.l.x(), row.l.y(), row.l.z(), 1e3 * row.sd.x(), 1e3 * row.sd.y(), 1e3 * row.sd.z());
+    s << buf;
+  }
+  std::snprintf(buf, sizeof buf, "  excitation: hip %.2f, knee %.2f (1.00 = every direction known to 5 mm)\n",
+                r.excitation_hip, r.excitation_knee);
+  s << buf;
+  std::snprintf(buf, sizeof buf, "  knee: %s, hinge fraction %.3f, along-axis convention %s\n",
+                r.knee_is_hinge ? "hinge" : "3-DOF", r.knee_hinge_fraction,
+                r.hinge_convention_applied ? "applied (closest point)" : "not applied");
+  s << buf;
+  return s.str();
+}
+
+bool parse_axis(const std::string& text, Vec3<double>* out) {
+  double v[3];
+  char tail = 0;
+  if (std::sscanf(text.c_str(), "%lf,%lf,%lf%c", &v[0], &v[1], &v[2], &tail) != 3) {
+    return false;
+  }
+  const Vec3<double> a(v[0], v[1], v[2]);
+  if (!a.allFinite() || a.norm() < 1e-9) {
+    return false;
+  }
+  *out = a.normalized();
+  return true;
+}
+
+}  // namespace legcal::host

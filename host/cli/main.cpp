@@ -1,0 +1,14 @@
+#include <CLI/CLI.hpp>
+
+#include "commands.hpp"
+#include "legcal/sim/sim_cli.hpp"
+
+int main(int argc, char** argv) {
+  CLI::App app{"legcal: lever-arm calibration for IMU training pants (A = pelvis, B = thigh, C = shank)"};
+  app.require_subcommand(1);
+  legcal::cli::add_calibrate_command(app);
+  legcal::cli::add_compare_command(app);
+  legcal::sim::add_simulate_command(app);
+  CLI11_PARSE(app, argc, argv);
+  return 0;
+}

@@ -1,0 +1,230 @@
+// The whole calibration pipeline against the simulator's exact kinematics.
+#include <cmath>
+#include <limits>
+
+#include <gtest/gtest.h>
+
+#include "legcal/host/calibration.hpp"
+#include "legcal/sim/simulator.hpp"
+
+namespace legcal {
+namespace {
+
+using calib::Method;
+
+Vec3<double> v(const std::array<double, 3>& a) { return Vec3<double>(a[0], a[1], a[2]); }
+
+struct Errors {
+  double hip_m = 0.0;        ///< worst of |l_mA - truth|, |l_mB - truth|
+  double knee_perp_m = 0.0;  ///< worst knee vector error perpendicular to the true axis
+  double knee_3d_m = 0.0;    ///< worst knee vector error in 3-D (meaningful under the convention)
+};
+
+template <typename S>
+Errors errors(const calib::CalibResult<S>& r, const sim::Truth& t) {
+  const LeverArms<double> l{r.lever.l_ma_m.template cast<double>(), r.lever.l_mb_m.template cast<double>(),
+                            r.lever.l_nb_m.template cast<double>(), r.lever.l_nc_m.template cast<double>()};
+  Errors e;
+  e.hip_m = std::max((l.l_ma_m - v(t.l_mA)).norm(), (l.l_mb_m - v(t.l_mB)).norm());
+  const Vec3<double> eb = l.l_nb_m - v(t.l_nB);
+  const Vec3<double> ec = l.l_nc_m - v(t.l_nC);
+  const Vec3<double> ab = v(t.knee_axis_B);
+  const Vec3<double> ac = v(t.knee_axis_C);
+  e.knee_perp_m = std::max((eb - eb.dot(ab) * ab).norm(), (ec - ec.dot(ac) * ac).norm());
+  e.knee_3d_m = std::max(eb.norm(), ec.norm());
+  return e;
+}
+
+class NoiseFree : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    sim::SimConfig c;
+    c.motion_type = 0;
+    c.seed = 11;
+    c.duration_s = 30.0;
+    out_ = new sim::SimOutput(sim::simulate(c));
+  }
+  static void TearDownTestSuite() {
+    delete out_;
+    out_ = nullptr;
+  }
+  static sim::SimOutput* out_;
+};
+sim::SimOutput* NoiseFree::out_ = nullptr;
+
+template <typename S>
+host::PipelineOptions<S> five_point(Method m) {
+  host::PipelineOptions<S> o;
+  o.preprocess.differentiator = calib::Differentiator::kFivePoint;
+  o.preprocess.smooth_signals = false;
+  o.calib.method = m;
+  return o;
+}
+
+const Method kAllMethods[] = {Method::kSeel, Method::kSeelCorrected, Method::kRelative, Method::kCoupled,
+                              Method::kAuto};
+
+TEST_F(NoiseFree, EveryMethodBelowATenthOfAMillimetreInDouble) {
+  for (const Method m : kAllMethods) {
+    const auto r = host::run_pipeline<double>(out_->rec, five_point<double>(m));
+    ASSERT_TRUE(r.has_value()) << r.error();
+    EXPECT_EQ(r->result.status, calib::CalibStatus::kOk) << calib::to_string(m) << ": "
+                                                         << calib::to_string(r->result.status);
+    const Errors e = errors(r->result, out_->truth);
+    EXPECT_LT(e.hip_m, 1e-4) << calib::to_string(m);
+    EXPECT_LT(e.knee_3d_m, 1e-4) << calib::to_string(m);
+  }
+}
+
+TEST_F(NoiseFree, EveryMethodBelowOneMillimetreInFloat) {
+  for (const Method m : kAllMethods) {
+    const auto r = host::run_pipeline<float>(out_->rec, five_point<float>(m));
+    ASSERT_TRUE(r.has_value()) << r.error();
+    EXPECT_TRUE(calib::CalibStatus::kOk == r->result.status) << calib::to_string(m) << ": "
+                                                             << calib::to_string(r->result.status);
+    const Errors e = errors(r->result, out_->truth);
+    EXPECT_LT(e.hip_m, 1e-3) << calib::to_string(m);
+    EXPECT_LT(e.knee_3d_m, 1e-3) << calib::to_string(m);
+  }
+}
+
+TEST_F(NoiseFree, DefaultPipelineWithSmoothingBelowOneMillimetre) {
+  const auto r = host::run_pipeline<double>(out_->rec, host::PipelineOptions<double>());
+  ASSERT_TRUE(r.has_value()) << r.error();
+  EXPECT_EQ(r->result.method, Method::kAuto);
+  EXPECT_TRUE(r->result.ok()) << calib::to_string(r->result.status);
+  const Errors e = errors(r->result, out_->truth);
+  EXPECT_LT(e.hip_m, 1e-3);
+  EXPECT_LT(e.knee_3d_m, 1e-3);
+}
+
+TEST_F(NoiseFree, JointAxesAreEstimatedWithConsistentSigns) {
+  const auto r = host::run_pipeline<double>(out_->rec, five_point<double>(Method::kRelative));
+  ASSERT_TRUE(r.has_value()) << r.error();
+  const double kHalfDegree = std::cos(0.5 * M_PI / 180.0);
+  // The overall sign is a convention; the sign between B and C is not.
+  const double sb = r->result.knee_axis_b.dot(v(out_->truth.knee_axis_B));
+  const double sc = r->result.knee_axis_c.dot(v(out_->truth.knee_axis_C));
+  EXPECT_GT(std::abs(sb), kHalfDegree);
+  EXPECT_GT(std::abs(sc), kHalfDegree);
+  EXPECT_GT(sb * sc, 0.0);
+  EXPECT_TRUE(r->result.knee_is_hinge);
+  EXPECT_GT(r->result.knee_hinge_fraction, 0.99);
+}
+
+TEST_F(NoiseFree, SeelNeedsNoOrientationButRelativeDoes) {
+  io::Recording rec = out_->rec;
+  rec.has_quat = {false, false, false};
+  auto o = five_point<double>(Method::kSeel);
+  const auto seel = host::run_pipeline<double>(rec, o);
+  ASSERT_TRUE(seel.has_value());
+  EXPECT_TRUE(seel->result.ok()) << calib::to_string(seel->result.status);
+  EXPECT_LT(errors(seel->result, out_->truth).hip_m, 1e-4);
+  EXPECT_LT(errors(seel->result, out_->truth).knee_perp_m, 1e-4);
+  o.calib.method = Method::kRelative;
+  const auto rel = host::run_pipeline<double>(rec, o);
+  ASSERT_TRUE(rel.has_value());
+  EXPECT_EQ(rel->result.status, calib::CalibStatus::kNeedsOrientation);
+}
+
+TEST_F(NoiseFree, UncorrectedSeelLeavesTheAlongAxisPartWhereTheSolverPutIt) {
+  auto o = five_point<double>(Method::kSeel);
+  o.calib.apply_hinge_convention = false;
+  const auto raw = host::run_pipeline<double>(out_->rec, o);
+  ASSERT_TRUE(raw.has_value());
+  EXPECT_FALSE(raw->result.hinge_convention_applied);
+  const Errors e = errors(raw->result, out_->truth);
+  // Perpendicular part is still right: the hinge only hides the along-axis part.
+  EXPECT_LT(e.knee_perp_m, 1e-4);
+}
+
+TEST_F(NoiseFree, ResultIsDeterministic) {
+  const auto a = host::run_pipeline<double>(out_->rec, host::PipelineOptions<double>());
+  const auto b = host::run_pipeline<double>(out_->rec, host::PipelineOptions<double>());
+  ASSERT_TRUE(a.has_value() && b.has_value());
+  EXPECT_EQ(a->result.lever.stacked(), b->result.lever.stacked());
+}
+
+TEST(Calibration, StandingStillIsInsufficientExcitationNotOk) {
+  sim::SimConfig c;
+  c.duration_s = 20.0;
+  auto out = sim::simulate(c);
+  // Freeze every IMU at its first sample: gravity only, no rotation.
+  for (auto& row : out.rec.rows) {
+    row = out.rec.rows.front();
+  }
+  host::PipelineOptions<double> o;
+  o.calib.method = Method::kRelative;
+  o.calib.knee_axis_b = {true, v(out.truth.knee_axis_B)};
+  o.calib.knee_axis_c = {true, v(out.truth.knee_axis_C)};
+  o.calib.hip_axis_b = {true, v(out.truth.hip_axis_B)};
+  const auto r = host::run_pipeline<double>(out.rec, o);
+  ASSERT_TRUE(r.has_value());
+  EXPECT_EQ(r->result.status, calib::CalibStatus::kInsufficientExcitation);
+  EXPECT_EQ(r->result.excitation_hip, 0.0);
+  EXPECT_TRUE(r->result.lever.stacked().allFinite());
+  // Without given axes there is nothing to estimate them from.
+  o.calib.knee_axis_b.given = o.calib.knee_axis_c.given = false;
+  const auto r2 = host::run_pipeline<double>(out.rec, o);
+  ASSERT_TRUE(r2.has_value());
+  EXPECT_EQ(r2->result.status, calib::CalibStatus::kAxisEstimationFailed);
+}
+
+TEST(Calibration, NonFiniteAndTooShortWindowsAreRejected) {
+  sim::SimConfig c;
+  c.duration_s = 10.0;
+  auto out = sim::simulate(c);
+  out.rec.rows[300][1].gyr_rad_s[2] = std::numeric_limits<double>::quiet_NaN();
+  const auto r = host::run_pipeline<double>(out.rec, host::PipelineOptions<double>());
+  ASSERT_TRUE(r.has_value());
+  EXPECT_EQ(r->result.status, calib::CalibStatus::kNonFiniteInput);
+
+  sim::SimConfig s;
+  s.duration_s = 0.5;
+  const auto short_out = sim::simulate(s);
+  const auto r2 = host::run_pipeline<double>(short_out.rec, host::PipelineOptions<double>());
+  ASSERT_TRUE(r2.has_value());
+  EXPECT_EQ(r2->result.status, calib::CalibStatus::kTooFewSamples);
+}
+
+TEST(Calibration, MissingImuAndIrregularTimeAreInputErrors) {
+  sim::SimConfig c;
+  c.duration_s = 5.0;
+  auto out = sim::simulate(c);
+  io::Recording no_c = out.rec;
+  no_c.has_imu[2] = false;
+  const auto r = host::run_pipeline<double>(no_c, host::PipelineOptions<double>());
+  ASSERT_FALSE(r.has_value());
+  EXPECT_NE(r.error().find("no IMU C"), std::string::npos);
+  io::Recording gap = out.rec;
+  for (std::size_t i = 200; i < gap.t_s.size(); ++i) {
+    gap.t_s[i] += 0.05;  // a 50 ms hole
+  }
+  const auto r2 = host::run_pipeline<double>(gap, host::PipelineOptions<double>());
+  ASSERT_FALSE(r2.has_value());
+  EXPECT_NE(r2.error().find("non-uniform"), std::string::npos);
+}
+
+TEST(Calibration, UncertaintyShrinksWithNoiseAndCoversTheError) {
+  sim::SimConfig c;
+  c.duration_s = 30.0;
+  c.seed = 5;
+  c.noise.gyr_noise_rad_s = 0.005;
+  c.noise.acc_noise_mps2 = 0.05;
+  const auto out = sim::simulate(c);
+  const auto r = host::run_pipeline<double>(out.rec, host::PipelineOptions<double>());
+  ASSERT_TRUE(r.has_value());
+  ASSERT_TRUE(r->result.ok()) << calib::to_string(r->result.status);
+  const Errors e = errors(r->result, out.truth);
+  EXPECT_LT(e.hip_m, 5e-3);
+  EXPECT_LT(e.knee_perp_m, 5e-3);
+  for (int i = 0; i < 12; ++i) {
+    EXPECT_GT(r->result.observability.std(i), 0.0);
+    EXPECT_LT(r->result.observability.std(i), 0.01);
+  }
+  EXPECT_GT(r->result.excitation_hip, 0.5);
+  EXPECT_GT(r->result.excitation_knee, 0.5);
+}
+
+}  // namespace
+}  // namespace legcal

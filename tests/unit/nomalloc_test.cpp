@@ -1,0 +1,104 @@
+// Proves that the solver, the preprocessing and the whole calibration pipeline of common/ never touch the heap:
+// every allocation aborts while the guard is armed. Inputs are made (with allocation) before arming.
+#include <cstdio>
+#include <cstdlib>
+#include <new>
+#include <vector>
+
+#include "legcal/calib/calibrate.hpp"
+#include "legcal/calib/preprocess.hpp"
+#include "legcal/host/calibration.hpp"
+#include "legcal/sim/simulator.hpp"
+
+namespace {
+bool g_armed = false;
+[[noreturn]] void heap_used(const char* what) {
+  std::fputs(what, stderr);
+  std::fputs(" while the no-heap guard was armed\n", stderr);
+  std::abort();
+}
+}  // namespace
+
+#if defined(__SANITIZE_ADDRESS__)
+// Under ASan malloc belongs to the sanitizer runtime; its allocation hook sees every malloc and operator new.
+extern "C" {
+// Declared by the sanitizer runtime (sanitizer/allocator_interface.h, which GCC does not install).
+int __sanitizer_install_malloc_and_free_hooks(void (*malloc_hook)(const volatile void*, std::size_t),
+                                              void (*free_hook)(const volatile void*));
+static void on_malloc(const volatile void* /*ptr*/, std::size_t /*size*/) {
+  if (g_armed) {
+    heap_used("malloc/new");
+  }
+}
+static void on_free(const volatile void* /*ptr*/) {}
+}
+static const int kHooks = __sanitizer_install_malloc_and_free_hooks(on_malloc, on_free);
+#else
+extern "C" void* __libc_malloc(std::size_t);  // NOLINT(bugprone-reserved-identifier)
+extern "C" void* malloc(std::size_t size) {   // NOLINT
+  if (g_armed) {
+    heap_used("malloc");
+  }
+  return __libc_malloc(size);
+}
+void* operator new(std::size_t size) {
+  if (g_armed) {
+    heap_used("operator new");
+  }
+  void* p = __libc_malloc(size);
+  if (p == nullptr) {
+    throw std::bad_alloc();
+  }
+  return p;
+}
+void* operator new[](std::size_t size) { return operator new(size); }
+#endif
+
+int main() {
+  using namespace legcal;
+  sim::SimConfig c;
+  c.duration_s = 20.0;
+  c.noise = sim::consumer_mems(100.0);
+  const sim::SimOutput out = sim::simulate(c);
+  const auto window = host::to_frames<float>(out.rec);
+  if (!window) {
+    std::fprintf(stderr, "setup failed: %s\n", window.error().c_str());
+    return 2;
+  }
+  std::vector<KinFrame<float>> pre(window->frames.size());
+  const Span<const KinFrame<float>> in(window->frames.data(), window->frames.size());
+  const Span<KinFrame<float>> out_span(pre.data(), pre.size());
+  calib::CalibOptions<float> auto_opt;
+  calib::CalibOptions<float> coupled_opt;
+  coupled_opt.method = calib::Method::kCoupled;
+  calib::CalibOptions<float> seel_opt;
+  seel_opt.method = calib::Method::kSeelCorrected;
+  calib::PreprocessOptions<float> pp;
+  calib::PreprocessOptions<float> pp_decimate;
+  pp_decimate.output_rate_hz = 10.0F;
+
+  g_armed = true;
+  const auto n = calib::preprocess<float>(in, window->rate_hz, pp, out_span);
+  int failures = 0;
+  if (n) {
+    const Span<const KinFrame<float>> frames(pre.data(), *n);
+    const auto a = calib::calibrate<float>(frames, window->rate_hz, true, auto_opt);
+    const auto b = calib::calibrate<float>(frames, window->rate_hz, true, coupled_opt);
+    const auto s = calib::calibrate<float>(frames, window->rate_hz, true, seel_opt);
+    failures += a.ok() ? 0 : 1;
+    failures += b.status == calib::CalibStatus::kOk ? 0 : 1;
+    failures += s.lever.stacked().allFinite() ? 0 : 1;
+  } else {
+    failures += 1;
+  }
+  const auto n10 = calib::preprocess<float>(in, window->rate_hz, pp_decimate, out_span);
+  failures += n10 ? 0 : 1;
+  g_armed = false;
+
+  std::printf("no-heap run: preprocess + calibrate (auto, coupled, seel-corrected) + decimation: %s\n",
+              failures == 0 ? "ok" : "FAILED");
+#if defined(__SANITIZE_ADDRESS__)
+  (void)kHooks;
+#endif
+  return failures == 0 ? 0 : 1;
+}

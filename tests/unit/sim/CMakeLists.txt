@@ -1,0 +1,12 @@
+# Added from tools/sim (for now) and later from tests/unit: the first one defines the target.
+if(TARGET legcal_sim_tests)
+  return()
+endif()
+
+add_executable(legcal_sim_tests
+  kinematics_test.cpp
+  sensors_test.cpp
+  cli_test.cpp)
+target_link_libraries(legcal_sim_tests PRIVATE legcal_sim GTest::gtest_main legcal_warnings)
+target_compile_definitions(legcal_sim_tests PRIVATE LEGCAL_SIM_TEST_TMPDIR="${CMAKE_CURRENT_BINARY_DIR}")
+gtest_discover_tests(legcal_sim_tests DISCOVERY_TIMEOUT 60)

@@ -1,0 +1,10 @@
+# Warning sets as interface targets, so each part of the tree opts in by linking, not by copying flags.
+add_library(legcal_warnings INTERFACE)
+target_compile_options(legcal_warnings INTERFACE
+  -Wall -Wextra -Wpedantic -Wconversion -Wsign-conversion -Wshadow -Wnon-virtual-dtor -Wold-style-cast
+  -Wcast-align -Woverloaded-virtual -Wnull-dereference -Werror)
+
+# common/ and firmware/ run on a single-precision FPU: an accidental double costs a soft-float call there.
+add_library(legcal_embedded_warnings INTERFACE)
+target_link_libraries(legcal_embedded_warnings INTERFACE legcal_warnings)
+target_compile_options(legcal_embedded_warnings INTERFACE -Wdouble-promotion)
