@@ -80,8 +80,9 @@ TEST_F(NoiseFree, EveryMethodBelowOneMillimetreInFloat) {
   for (const Method m : kAllMethods) {
     const auto r = host::run_pipeline<float>(out_->rec, five_point<float>(m));
     ASSERT_TRUE(r.has_value()) << r.error();
-    EXPECT_TRUE(calib::CalibStatus::kOk == r->result.status) << calib::to_string(m) << ": "
-                                                             << calib::to_string(r->result.status);
+    EXPECT_TRUE(calib::CalibStatus::kOk == r->result.status)
+        << calib::to_string(m) << ": " << calib::to_string(r->result.status) << ", solver "
+        << solver::to_string(r->result.solver_status) << " after " << r->result.iterations << " iterations";
     const Errors e = errors(r->result, out_->truth);
     EXPECT_LT(e.hip_m, 1e-3) << calib::to_string(m);
     EXPECT_LT(e.knee_3d_m, 1e-3) << calib::to_string(m);
@@ -149,9 +150,12 @@ TEST(Calibration, StandingStillIsInsufficientExcitationNotOk) {
   sim::SimConfig c;
   c.duration_s = 20.0;
   auto out = sim::simulate(c);
-  // Freeze every IMU at its first sample: gravity only, no rotation.
+  // Freeze every IMU at its first sample's orientation and specific force, with zero rotation.
   for (auto& row : out.rec.rows) {
     row = out.rec.rows.front();
+    for (auto& imu : row) {
+      imu.gyr_rad_s = {0.0, 0.0, 0.0};
+    }
   }
   host::PipelineOptions<double> o;
   o.calib.method = Method::kRelative;

@@ -249,7 +249,7 @@ TEST(Observability, RankDeficiencyIsNamedAndHasInfiniteStd) {
   EXPECT_TRUE(std::isfinite(o.std(0)));
   const auto terms = obs::main_terms<double, 12>(o.weakest_direction());
   EXPECT_TRUE((terms[0].index == 6 && terms[1].index == 9) || (terms[0].index == 9 && terms[1].index == 6));
-  EXPECT_NEAR(std::abs(terms[0].weight), std::sqrt(0.5), 1e-9);
+  EXPECT_NEAR(std::abs(terms[0].weight), std::sqrt(0.5), 1e-6);  // weights are stored as float
   EXPECT_EQ(obs::excitation_score(o, 6, 0.005), 0.0);
   EXPECT_EQ(obs::excitation_score(o, 0, 0.005), 1.0);
 }

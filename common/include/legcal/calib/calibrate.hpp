@@ -143,11 +143,6 @@ template <typename S>
   return solve_psd<S, 6>(a, p * ln.mtb);
 }
 
-template <typename S>
-[[nodiscard]] S linear_cost(const LinearNormal<S>& ln, const VecN<S, 6>& x) noexcept {
-  return S(0.5) * (x.dot(ln.mtm * x) - S(2) * x.dot(ln.mtb) + ln.btb);
-}
-
 [[nodiscard]] inline int status_rank(solver::Status s) noexcept { return solver::converged(s) ? 0 : 1; }
 
 }  // namespace detail
@@ -256,9 +251,16 @@ template <typename S>
         convention ? detail::solve_constrained(knee, knee_c) : detail::solve_psd<S, 6>(knee.mtm, knee.mtb);
     VecN<S, 12> x_lin;
     x_lin << xh, xk;
-    const S lin_cost = detail::linear_cost(hip, xh) + detail::linear_cost(knee, xk);
+    // The cost from the normal equations (x'Hx - 2x'g + b'b) cancels catastrophically near a good fit, in float
+    // even to a negative number: take it from the residuals themselves.
+    solver::NormalEquations<S, 12> cost_pass;
+    cost_pass.reset(false, solver::Loss::kTrivial, S(1));
+    RelativeProblem<S>(frames, RelativeProblemConfig<S>()).evaluate(x_lin, cost_pass);
+    cost_pass.finish();
+    const S lin_cost = cost_pass.cost();
     const std::uint32_t rows = hip.rows + knee.rows;
-    const S sigma_a = std::sqrt(S(2) * lin_cost / S(rows > 12 ? rows - 12 : 1));
+    // The floor (1 um/s^2, far below any accelerometer's noise) keeps weights finite on exact synthetic data.
+    const S sigma_a = std::max(std::sqrt(S(2) * lin_cost / S(rows > 12 ? rows - 12 : 1)), S(1e-6));
     r.initial_cost = lin_cost;
     r.final_cost = lin_cost;
     r.residual_rms = sigma_a;

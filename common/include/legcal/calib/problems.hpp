@@ -113,7 +113,6 @@ template <typename S>
 struct LinearNormal {
   MatN<S, 6> mtm = MatN<S, 6>::Zero();
   VecN<S, 6> mtb = VecN<S, 6>::Zero();
-  S btb = S(0);
   std::uint32_t rows = 0;
 };
 
@@ -139,12 +138,10 @@ template <typename S>
     }
     chunk.mtm.template selfadjointView<Eigen::Upper>().rankUpdate(m.transpose());
     chunk.mtb.noalias() += m.transpose() * b;
-    chunk.btb += b.squaredNorm();
     chunk.rows += 3;
     if (++in_chunk == 64) {  // chunked sums keep float accurate over long windows
       total.mtm += chunk.mtm;
       total.mtb += chunk.mtb;
-      total.btb += chunk.btb;
       total.rows += chunk.rows;
       chunk = LinearNormal<S>();
       in_chunk = 0;
@@ -152,7 +149,6 @@ template <typename S>
   }
   total.mtm += chunk.mtm;
   total.mtb += chunk.mtb;
-  total.btb += chunk.btb;
   total.rows += chunk.rows;
   total.mtm.template triangularView<Eigen::StrictlyLower>() = total.mtm.transpose();
   return total;

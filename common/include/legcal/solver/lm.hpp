@@ -313,6 +313,13 @@ class LevenbergMarquardt {
           break;
         }
       } else {
+        // First rejection at this point, with the damping the last accepted step left: if even the local model
+        // promises no relative decrease worth having, x is a minimum up to rounding (float meets this well
+        // before any gradient tolerance can be met).
+        if (rejections == 0 && predicted <= options_.cost_tolerance * current->cost()) {
+          summary.status = Status::kConvergedCost;
+          break;
+        }
         lambda *= nu;
         nu *= S(2);
         if (lambda > options_.max_damping || ++rejections >= options_.max_consecutive_rejections) {
