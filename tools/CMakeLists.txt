@@ -1,1 +1,4 @@
 add_subdirectory(sim)
+if(LEGCAL_BENCH)
+  add_subdirectory(bench)
+endif()

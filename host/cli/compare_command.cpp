@@ -63,7 +63,8 @@ int run_compare(const CompareArgs& a) {
   }
   Vec3<double> axis_b;
   Vec3<double> axis_c;
-  const bool have_axis = get_vec(truth, "knee_axis_B", &axis_b, a.truth) && get_vec(truth, "knee_axis_C", &axis_c, a.truth);
+  const bool have_axis =
+      get_vec(truth, "knee_axis_B", &axis_b, a.truth) && get_vec(truth, "knee_axis_C", &axis_c, a.truth);
   std::printf("%-5s %28s %28s %10s %12s\n", "", "estimate [m]", "truth [m]", "error mm", "perp. mm");
   double sum3 = 0.0;
   for (int k = 0; k < 4; ++k) {
@@ -74,8 +75,8 @@ int run_compare(const CompareArgs& a) {
       perp = (e - e.dot(ax.normalized()) * ax.normalized()).norm();
     }
     sum3 += e.squaredNorm();
-    std::printf("%-5s [%+7.4f %+7.4f %+7.4f] [%+7.4f %+7.4f %+7.4f] %10.2f %12.2f\n", keys[k], est[k].x(),
-                est[k].y(), est[k].z(), tru[k].x(), tru[k].y(), tru[k].z(), 1e3 * e.norm(), 1e3 * perp);
+    std::printf("%-5s [%+7.4f %+7.4f %+7.4f] [%+7.4f %+7.4f %+7.4f] %10.2f %12.2f\n", keys[k], est[k].x(), est[k].y(),
+                est[k].z(), tru[k].x(), tru[k].y(), tru[k].z(), 1e3 * e.norm(), 1e3 * perp);
   }
   std::printf("RMSE over the 4 vectors: %.2f mm (status %s)\n", 1e3 * std::sqrt(sum3 / 4.0),
               res.value("status", std::string("?")).c_str());

@@ -1,10 +1,11 @@
 // The whole calibration pipeline against the simulator's exact kinematics.
+#include "legcal/host/calibration.hpp"
+
 #include <cmath>
 #include <limits>
 
 #include <gtest/gtest.h>
 
-#include "legcal/host/calibration.hpp"
 #include "legcal/sim/simulator.hpp"
 
 namespace legcal {
@@ -12,7 +13,9 @@ namespace {
 
 using calib::Method;
 
-Vec3<double> v(const std::array<double, 3>& a) { return Vec3<double>(a[0], a[1], a[2]); }
+Vec3<double> v(const std::array<double, 3>& a) {
+  return Vec3<double>(a[0], a[1], a[2]);
+}
 
 struct Errors {
   double hip_m = 0.0;        ///< worst of |l_mA - truth|, |l_mB - truth|
@@ -68,8 +71,8 @@ TEST_F(NoiseFree, EveryMethodBelowATenthOfAMillimetreInDouble) {
   for (const Method m : kAllMethods) {
     const auto r = host::run_pipeline<double>(out_->rec, five_point<double>(m));
     ASSERT_TRUE(r.has_value()) << r.error();
-    EXPECT_EQ(r->result.status, calib::CalibStatus::kOk) << calib::to_string(m) << ": "
-                                                         << calib::to_string(r->result.status);
+    EXPECT_EQ(r->result.status, calib::CalibStatus::kOk)
+        << calib::to_string(m) << ": " << calib::to_string(r->result.status);
     const Errors e = errors(r->result, out_->truth);
     EXPECT_LT(e.hip_m, 1e-4) << calib::to_string(m);
     EXPECT_LT(e.knee_3d_m, 1e-4) << calib::to_string(m);

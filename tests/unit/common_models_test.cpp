@@ -1,11 +1,13 @@
 // Kinematics identities and every analytic Jacobian against central differences.
 #include <random>
+#include <utility>
 
 #include <gtest/gtest.h>
 
 #include "legcal/axes/axes.hpp"
 #include "legcal/calib/problems.hpp"
 #include "legcal/models/hinge.hpp"
+#include "legcal/solver/lm.hpp"
 #include "test_util.hpp"
 
 namespace legcal {
@@ -73,6 +75,39 @@ TEST(Jacobian, RelativeProblemWithCouplingAndHingePrior) {
   EXPECT_LT(test::max_jacobian_error<12>(calib::RelativeProblem<double>(span, cfg), x), 1e-6);
 }
 
+TEST(CompressedRelativeProblem, SameCostAsStreamingUpToAConstantAndSameGradient) {
+  const auto frames = random_frames(200, 5);
+  const Span<const KinFrame<double>> span(frames.data(), frames.size());
+  calib::RelativeProblemConfig<double> cfg;
+  cfg.use_coupling = true;
+  cfg.n_p1 = Vec3<double>(0.1, 0.05, 1.0).normalized();
+  cfg.weight_15a = 300.0;
+  cfg.weight_15b = 7.0;
+  const calib::RelativeProblem<double> streamed(span, cfg);
+  const calib::CompressedRelativeProblem<double> compressed(
+      calib::accumulate_relative_linear(span, Joint::kHip), calib::accumulate_relative_linear(span, Joint::kKnee),
+      cfg);
+  auto cost_and_grad = [](const auto& problem, const VecN<double, 12>& x) {
+    solver::NormalEquations<double, 12> ne;
+    ne.reset(true, solver::Loss::kTrivial, 1.0);
+    problem.evaluate(x, ne);
+    ne.finish();
+    return std::make_pair(ne.cost(), ne.jtr());
+  };
+  VecN<double, 12> x1;
+  x1 << 0.05, 0.09, 0.03, -0.17, 0.004, 0.03, 0.2, -0.05, 0.06, -0.1, 0.04, 0.07;
+  const VecN<double, 12> x2 = -0.5 * x1 + VecN<double, 12>::Constant(0.02);
+  const auto s1 = cost_and_grad(streamed, x1);
+  const auto s2 = cost_and_grad(streamed, x2);
+  const auto c1 = cost_and_grad(compressed, x1);
+  const auto c2 = cost_and_grad(compressed, x2);
+  // The constant cancels in differences; gradients must match outright.
+  EXPECT_NEAR((s1.first - s2.first) / s1.first, (c1.first - c2.first) / s1.first, 1e-10);
+  EXPECT_LT((s1.second - c1.second).norm() / s1.second.norm(), 1e-10);
+  EXPECT_LT((s2.second - c2.second).norm() / s2.second.norm(), 1e-10);
+  EXPECT_LT(test::max_jacobian_error<12>(compressed, x1), 1e-6);
+}
+
 TEST(Jacobian, CouplingResidualAlone) {
   const Vec3<double> n_p1 = Vec3<double>(0.3, -0.2, 0.9).normalized();
   const Vec3<double> l_mb(-0.17, 0.004, 0.03);
@@ -124,8 +159,8 @@ TEST(Models, HingeClosestPointSatisfiesConventionAndIsIdempotent) {
   const auto twice = models::hinge_closest_point(once.l_nb_m, once.l_nc_m, rb, rc);
   EXPECT_NEAR(twice.shift_m, 0.0, 1e-15);
   // Shifting along the axis and correcting lands on the same point: the convention is shift-invariant.
-  const auto shifted = models::hinge_closest_point(Vec3<double>(once.l_nb_m + 0.3 * rb),
-                                                   Vec3<double>(once.l_nc_m + 0.3 * rc), rb, rc);
+  const auto shifted =
+      models::hinge_closest_point(Vec3<double>(once.l_nb_m + 0.3 * rb), Vec3<double>(once.l_nc_m + 0.3 * rc), rb, rc);
   EXPECT_LT((shifted.l_nb_m - once.l_nb_m).norm(), 1e-15);
   EXPECT_NEAR(shifted.shift_m, 0.3, 1e-15);
 }

@@ -1,9 +1,9 @@
+#include "legcal/io/csv.hpp"
+
 #include <cmath>
 #include <sstream>
 
 #include <gtest/gtest.h>
-
-#include "legcal/io/csv.hpp"
 
 namespace legcal::io {
 namespace {
@@ -86,8 +86,9 @@ TEST(Csv, EveryMalformedInputNamesItsLine) {
 }
 
 TEST(Csv, NonUnitQuaternionIsRejected) {
-  const auto r = parse("t,A_acc_x,A_acc_y,A_acc_z,A_gyr_x,A_gyr_y,A_gyr_z,A_quat_w,A_quat_x,A_quat_y,A_quat_z\n"
-                       "0,0,0,9.81,0,0,0,1,0,0,0\n0.01,0,0,9.81,0,0,0,2,0,0,0\n");
+  const auto r = parse(
+      "t,A_acc_x,A_acc_y,A_acc_z,A_gyr_x,A_gyr_y,A_gyr_z,A_quat_w,A_quat_x,A_quat_y,A_quat_z\n"
+      "0,0,0,9.81,0,0,0,1,0,0,0\n0.01,0,0,9.81,0,0,0,2,0,0,0\n");
   ASSERT_FALSE(r.has_value());
   EXPECT_EQ(r.error().line, 3u);
 }

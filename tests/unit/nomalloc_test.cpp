@@ -51,7 +51,9 @@ void* operator new(std::size_t size) {
   }
   return p;
 }
-void* operator new[](std::size_t size) { return operator new(size); }
+void* operator new[](std::size_t size) {
+  return operator new(size);
+}
 #endif
 
 int main() {

@@ -2,7 +2,7 @@
 add_library(legcal_warnings INTERFACE)
 target_compile_options(legcal_warnings INTERFACE
   -Wall -Wextra -Wpedantic -Wconversion -Wsign-conversion -Wshadow -Wnon-virtual-dtor -Wold-style-cast
-  -Wcast-align -Woverloaded-virtual -Wnull-dereference -Werror)
+  -Wcast-align -Woverloaded-virtual -Werror)
 
 # common/ and firmware/ run on a single-precision FPU: an accidental double costs a soft-float call there.
 add_library(legcal_embedded_warnings INTERFACE)

@@ -24,7 +24,9 @@ using MatN = Eigen::Matrix<S, N, N>;
 /// IMU slots. A = pelvis, B = thigh (upper leg), C = shank (lower leg).
 enum class ImuId : std::uint8_t { kA = 0, kB = 1, kC = 2 };
 inline constexpr std::size_t kImuCount = 3;
-[[nodiscard]] constexpr std::size_t index(ImuId id) noexcept { return static_cast<std::size_t>(id); }
+[[nodiscard]] constexpr std::size_t index(ImuId id) noexcept {
+  return static_cast<std::size_t>(id);
+}
 
 /// Joints: m = hip (between A and B, spheroidal), n = knee (between B and C, hinge-like).
 enum class Joint : std::uint8_t { kHip = 0, kKnee = 1 };
@@ -71,8 +73,8 @@ struct LeverArms {
 };
 
 /// Parameter names in stacked order, for reports ("l_nB.x").
-inline constexpr std::array<const char*, 12> kLeverArmParamNames = {
-    "l_mA.x", "l_mA.y", "l_mA.z", "l_mB.x", "l_mB.y", "l_mB.z",
-    "l_nB.x", "l_nB.y", "l_nB.z", "l_nC.x", "l_nC.y", "l_nC.z"};
+inline constexpr std::array<const char*, 12> kLeverArmParamNames = {"l_mA.x", "l_mA.y", "l_mA.z", "l_mB.x",
+                                                                    "l_mB.y", "l_mB.z", "l_nB.x", "l_nB.y",
+                                                                    "l_nB.z", "l_nC.x", "l_nC.y", "l_nC.z"};
 
 }  // namespace legcal

@@ -7,89 +7,14 @@
 
 namespace legcal::host {
 
-template <typename S>
-Expected<FrameWindow<S>, std::string> to_frames(const io::Recording& rec) {
-  for (std::size_t s = 0; s < io::kImuCount; ++s) {
-    if (!rec.has_imu[s]) {
-      return make_unexpected(std::string("recording has no IMU ") + io::kImuLetters[s] +
-                             " (calibration needs A = pelvis, B = thigh and C = shank)");
-    }
-  }
-  if (rec.size() < 3) {
-    return make_unexpected(std::string("recording has fewer than 3 samples"));
-  }
-  std::vector<double> dt(rec.size() - 1);
-  for (std::size_t i = 0; i + 1 < rec.size(); ++i) {
-    dt[i] = rec.t_s[i + 1] - rec.t_s[i];
-  }
-  std::vector<double> sorted = dt;
-  std::nth_element(sorted.begin(), sorted.begin() + static_cast<std::ptrdiff_t>(sorted.size() / 2), sorted.end());
-  const double median = sorted[sorted.size() / 2];
-  for (std::size_t i = 0; i < dt.size(); ++i) {
-    if (std::abs(dt[i] - median) > 0.25 * median) {
-      char buf[160];
-      std::snprintf(buf, sizeof buf,
-                    "non-uniform sampling: step %.6g s between samples %zu and %zu, median step %.6g s "
-                    "(resample the recording first)",
-                    dt[i], i + 1, i + 2, median);
-      return make_unexpected(std::string(buf));
-    }
-  }
-  FrameWindow<S> w;
-  w.rate_hz = static_cast<S>(1.0 / median);
-  w.has_orientation = rec.has_quat[0] && rec.has_quat[1] && rec.has_quat[2];
-  w.frames.resize(rec.size());
-  for (std::size_t i = 0; i < rec.size(); ++i) {
-    for (std::size_t s = 0; s < io::kImuCount; ++s) {
-      const io::ImuRow& row = rec.rows[i][s];
-      ImuKin<S>& k = w.frames[i].imu[s];
-      k.acc_mps2 = Vec3<double>(row.acc_mps2[0], row.acc_mps2[1], row.acc_mps2[2]).cast<S>();
-      k.gyr_rad_s = Vec3<double>(row.gyr_rad_s[0], row.gyr_rad_s[1], row.gyr_rad_s[2]).cast<S>();
-      if (w.has_orientation) {
-        k.q_gs = Quat<double>(row.quat_wxyz[0], row.quat_wxyz[1], row.quat_wxyz[2], row.quat_wxyz[3])
-                     .normalized()
-                     .cast<S>();
-      }
-    }
-  }
-  return w;
-}
-
-template <typename S>
-Expected<PipelineResult<S>, std::string> run_pipeline(const io::Recording& rec, const PipelineOptions<S>& options) {
-  auto window = to_frames<S>(rec);
-  if (!window) {
-    return make_unexpected(window.error());
-  }
-  std::vector<KinFrame<S>> pre(calib::preprocess_max_output(window->frames.size()));
-  const auto count = calib::preprocess<S>(Span<const KinFrame<S>>(window->frames.data(), window->frames.size()),
-                                          window->rate_hz, options.preprocess, Span<KinFrame<S>>(pre));
-  if (!count) {
-    return make_unexpected(std::string("preprocessing: ") + calib::to_string(count.error()));
-  }
-  pre.resize(*count);
-  PipelineResult<S> out;
-  out.input_rate_hz = window->rate_hz;
-  out.solver_rate_hz = options.preprocess.output_rate_hz > S(0) ? options.preprocess.output_rate_hz : window->rate_hz;
-  out.input_frames = window->frames.size();
-  out.result = calib::calibrate<S>(Span<const KinFrame<S>>(pre.data(), pre.size()), out.solver_rate_hz,
-                                   window->has_orientation, options.calib);
-  return out;
-}
-
-template Expected<FrameWindow<double>, std::string> to_frames<double>(const io::Recording&);
-template Expected<FrameWindow<float>, std::string> to_frames<float>(const io::Recording&);
-template Expected<PipelineResult<double>, std::string> run_pipeline<double>(const io::Recording&,
-                                                                            const PipelineOptions<double>&);
-template Expected<PipelineResult<float>, std::string> run_pipeline<float>(const io::Recording&,
-                                                                          const PipelineOptions<float>&);
-
 namespace {
 
-nlohmann::json vec(const Vec3<double>& v) { return nlohmann::json::array({v.x(), v.y(), v.z()}); }
+nlohmann::ordered_json vec(const Vec3<double>& v) {
+  return nlohmann::ordered_json::array({v.x(), v.y(), v.z()});
+}
 
-nlohmann::json vec_or_null(const Vec3<double>& v) {
-  nlohmann::json j = nlohmann::json::array();
+nlohmann::ordered_json vec_or_null(const Vec3<double>& v) {
+  nlohmann::ordered_json j = nlohmann::ordered_json::array();
   for (int i = 0; i < 3; ++i) {
     if (std::isfinite(v(i))) {
       j.push_back(v(i));
@@ -106,9 +31,9 @@ const char* differentiator_name(calib::Differentiator d) {
 
 }  // namespace
 
-nlohmann::json result_to_json(const PipelineResult<double>& p, const PipelineOptions<double>& options) {
+nlohmann::ordered_json result_to_json(const PipelineResult<double>& p, const PipelineOptions<double>& options) {
   const calib::CalibResult<double>& r = p.result;
-  nlohmann::json j;
+  nlohmann::ordered_json j;
   j["method"] = calib::to_string(r.method);
   j["status"] = calib::to_string(r.status);
   j["solver_status"] = solver::to_string(r.solver_status);
@@ -132,21 +57,22 @@ nlohmann::json result_to_json(const PipelineResult<double>& p, const PipelineOpt
                {"hinge_fraction", r.knee_hinge_fraction},
                {"convention", r.hinge_convention_applied ? "closest_point" : "none"},
                {"along_axis_shift_m", r.knee_along_axis_shift_m}};
-  j["axes_source"] = {{"hip", r.hip_axis_estimated ? (r.hip_axis_from_isolation ? "isolation_phase" : "whole_window")
-                                                   : "given"},
-                      {"knee", r.knee_axis_estimated ? "estimated" : "given"}};
+  j["axes_source"] = {
+      {"hip", r.hip_axis_estimated ? (r.hip_axis_from_isolation ? "isolation_phase" : "whole_window") : "given"},
+      {"knee", r.knee_axis_estimated ? "estimated" : "given"}};
   const auto& o = r.observability;
-  nlohmann::json weakest = nlohmann::json::array();
+  nlohmann::ordered_json weakest = nlohmann::ordered_json::array();
   for (const auto& t : obs::main_terms<double, 12>(o.weakest_direction())) {
     if (t.index >= 0) {
       weakest.push_back({{"param", kLeverArmParamNames[static_cast<std::size_t>(t.index)]}, {"weight", t.weight}});
     }
   }
-  j["observability"] = {{"rank", o.rank},
-                        {"condition_number", std::isfinite(o.condition_number) ? nlohmann::json(o.condition_number)
-                                                                               : nlohmann::json(nullptr)},
-                        {"fim_eigenvalues", std::vector<double>(o.eigenvalues.data(), o.eigenvalues.data() + 12)},
-                        {"weakest_direction", weakest}};
+  j["observability"] = {
+      {"rank", o.rank},
+      {"condition_number", std::isfinite(o.condition_number) ? nlohmann::ordered_json(o.condition_number)
+                                                             : nlohmann::ordered_json(nullptr)},
+      {"fim_eigenvalues", std::vector<double>(o.eigenvalues.data(), o.eigenvalues.data() + 12)},
+      {"weakest_direction", weakest}};
   j["window"] = {{"input_frames", p.input_frames},
                  {"input_rate_hz", p.input_rate_hz},
                  {"solver_frames", r.frames},

@@ -149,8 +149,8 @@ Expected<Recording, CsvError> read_csv(std::istream& in) {
                       {"quat", count_present(layout.quat[s]), 4}};
         for (const auto& g : groups) {
           if (g.present != 0 && g.present != g.size) {
-            return fail(line_no, std::string("incomplete column group ") + imu + "_" + g.group + "_*: " +
-                                     std::to_string(g.present) + " of " + std::to_string(g.size) + " present");
+            return fail(line_no, std::string("incomplete column group ") + imu + "_" + g.group +
+                                     "_*: " + std::to_string(g.present) + " of " + std::to_string(g.size) + " present");
           }
         }
         const bool acc = groups[0].present == 3;
@@ -172,8 +172,8 @@ Expected<Recording, CsvError> read_csv(std::istream& in) {
       continue;
     }
     if (fields.size() != column_count) {
-      return fail(line_no, "row has " + std::to_string(fields.size()) + " fields, header has " +
-                               std::to_string(column_count));
+      return fail(line_no,
+                  "row has " + std::to_string(fields.size()) + " fields, header has " + std::to_string(column_count));
     }
     values.assign(fields.size(), 0.0);
     for (std::size_t i = 0; i < fields.size(); ++i) {

@@ -1,12 +1,12 @@
 // `legcal simulate` option handling and output files.
-#include <gtest/gtest.h>
-
-#include <CLI/CLI.hpp>
-#include <nlohmann/json.hpp>
 #include <fstream>
 #include <sstream>
 #include <string>
 #include <vector>
+
+#include <CLI/CLI.hpp>
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
 
 #include "legcal/sim/sim_cli.hpp"
 
@@ -33,8 +33,9 @@ const std::string kDir = LEGCAL_SIM_TEST_TMPDIR;
 TEST(SimCli, RejectsBadOptions) {
   EXPECT_THROW(parse({"simulate", "--type", "3", "--out", kDir + "/x.csv", "--truth", kDir + "/x.json"}),
                CLI::ValidationError);
-  EXPECT_THROW(parse({"simulate", "--type", "1", "--noise", "loud", "--out", kDir + "/x.csv", "--truth", kDir + "/x.json"}),
-               CLI::ValidationError);
+  EXPECT_THROW(
+      parse({"simulate", "--type", "1", "--noise", "loud", "--out", kDir + "/x.csv", "--truth", kDir + "/x.json"}),
+      CLI::ValidationError);
   EXPECT_THROW(parse({"simulate", "--rate", "-5", "--out", kDir + "/x.csv", "--truth", kDir + "/x.json"}),
                CLI::ValidationError);
   EXPECT_THROW(parse({"simulate", "--type", "1", "--truth", kDir + "/x.json"}), CLI::RequiredError);
@@ -46,13 +47,14 @@ TEST(SimCli, RejectsBadOptions) {
 }
 
 TEST(SimCli, ReportsUnwritableOutput) {
-  EXPECT_THROW(parse({"simulate", "--duration", "0.5", "--out", kDir + "/no/such/dir/r.csv", "--truth",
-                      kDir + "/t.json"}),
-               CLI::RuntimeError);
+  EXPECT_THROW(
+      parse({"simulate", "--duration", "0.5", "--out", kDir + "/no/such/dir/r.csv", "--truth", kDir + "/t.json"}),
+      CLI::RuntimeError);
 }
 
 TEST(SimCli, WritesSameBytesForSameSeed) {
-  const std::vector<std::string> base = {"simulate", "--type", "1", "--seed", "9", "--duration", "3", "--noise", "mems"};
+  const std::vector<std::string> base = {"simulate",   "--type", "1",       "--seed", "9",
+                                         "--duration", "3",      "--noise", "mems"};
   for (const char* run : {"a", "b"}) {
     std::vector<std::string> args = base;
     for (const std::string& s : {std::string("--out"), kDir + "/rec_" + run + ".csv", std::string("--truth"),

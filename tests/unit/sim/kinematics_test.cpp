@@ -1,12 +1,12 @@
 // The simulator's kinematics checked against physics: integration, differentiation and rigid-body geometry.
 // Every tolerance is a truncation-error estimate of the numerical method used by the test (or float roundoff),
 // never a number read off the simulator's own output.
-#include <gtest/gtest.h>
-
 #include <algorithm>
-#include <cstdio>
 #include <cmath>
+#include <cstdio>
 #include <functional>
+
+#include <gtest/gtest.h>
 
 #include "legcal/sim/simulator.hpp"
 
@@ -30,8 +30,12 @@ SimConfig fine_config(int type, std::uint64_t seed, double duration_s) {
   return c;
 }
 
-Quat quat_of(const io::ImuRow& r) { return Quat(r.quat_wxyz[0], r.quat_wxyz[1], r.quat_wxyz[2], r.quat_wxyz[3]); }
-Vec3 vec_of(const std::array<double, 3>& a) { return {a[0], a[1], a[2]}; }
+Quat quat_of(const io::ImuRow& r) {
+  return Quat(r.quat_wxyz[0], r.quat_wxyz[1], r.quat_wxyz[2], r.quat_wxyz[3]);
+}
+Vec3 vec_of(const std::array<double, 3>& a) {
+  return {a[0], a[1], a[2]};
+}
 Mat3 skew(const Vec3& v) {
   Mat3 m;
   m << 0, -v.z(), v.y(), v.z(), 0, -v.x(), -v.y(), v.x(), 0;
@@ -50,7 +54,9 @@ class AllTypes : public ::testing::TestWithParam<int> {};
 INSTANTIATE_TEST_SUITE_P(Sim, AllTypes, ::testing::Values(0, 1, 2));
 
 // Types 1 and 2 run through the isolation phase and the ramp into the main motion within 20 s.
-double test_duration_s(int type) { return type == 0 ? 8.0 : 20.0; }
+double test_duration_s(int type) {
+  return type == 0 ? 8.0 : 20.0;
+}
 
 // Both integrations are also run at twice the step: a fourth-order method must then err ~16x more. An
 // inconsistency between the simulated derivative and the simulated value would not shrink with the step.
@@ -146,7 +152,8 @@ TEST_P(AllTypes, DoubleIntegratedSpecificForceReproducesPosition) {
     const double coarse_m = position_error_m(rec, model, s, 2);
     EXPECT_LT(fine_m, a_priori_m) << "IMU " << io::kImuLetters[s];
     // Roundoff: metre-scale positions, accumulated over the steps.
-    EXPECT_LT(fine_m, coarse_m / kMinConvergenceRatio + n_steps * kRoundoffPerStep * 10.0) << "IMU " << io::kImuLetters[s];
+    EXPECT_LT(fine_m, coarse_m / kMinConvergenceRatio + n_steps * kRoundoffPerStep * 10.0)
+        << "IMU " << io::kImuLetters[s];
   }
 }
 
@@ -170,7 +177,8 @@ TEST_P(AllTypes, AnalyticDerivativesMatchTightNumericDerivatives) {
       const double round = 1e-14 / kH;
       auto tol = [&](double magnitude) { return 10.0 * (trunc * magnitude + round * (1.0 + magnitude)); };
 
-      const Vec3 alpha_num = derivative<Vec3>([&](double u) { return Vec3(model.evaluate(u).imu[s].omega_rad_s); }, t, kH);
+      const Vec3 alpha_num =
+          derivative<Vec3>([&](double u) { return Vec3(model.evaluate(u).imu[s].omega_rad_s); }, t, kH);
       EXPECT_LT((alpha_num - k.alpha_rad_s2).norm(), tol(k.alpha_rad_s2.norm() + omega * k.omega_rad_s.norm()))
           << "alpha, IMU " << io::kImuLetters[s] << " t " << t;
 
@@ -196,7 +204,9 @@ TEST_P(AllTypes, LeverArmsInTruthMatchGeometry) {
   for (const double t : {0.0, 2.2, 7.7, 15.0, 21.3, 29.9}) {
     const BodyState st = model.evaluate(t);
     const auto& [A, B, C] = st.imu;
-    auto in_frame = [](const ImuKinematics& k, const Vec3& from_G) { return Vec3(k.R_GS.transpose() * (k.p_m - from_G)); };
+    auto in_frame = [](const ImuKinematics& k, const Vec3& from_G) {
+      return Vec3(k.R_GS.transpose() * (k.p_m - from_G));
+    };
     EXPECT_LT((in_frame(A, st.hip_centre_G_m) - vec_of(tr.l_mA)).norm(), kTol_m);
     EXPECT_LT((in_frame(B, st.hip_centre_G_m) - vec_of(tr.l_mB)).norm(), kTol_m);
     EXPECT_LT((in_frame(B, st.knee_centre_G_m) - vec_of(tr.l_nB_anatomical)).norm(), kTol_m);

@@ -1,8 +1,8 @@
 // Sensor and orientation error models, determinism, Table 1 statistic, configuration checks.
-#include <gtest/gtest.h>
-
 #include <cmath>
 #include <stdexcept>
+
+#include <gtest/gtest.h>
 
 #include "legcal/sim/simulator.hpp"
 
@@ -13,8 +13,12 @@ using Vec3 = Eigen::Vector3d;
 using Quat = Eigen::Quaterniond;
 constexpr double kPi = 3.14159265358979323846;
 
-Vec3 vec_of(const std::array<double, 3>& a) { return {a[0], a[1], a[2]}; }
-Quat quat_of(const io::ImuRow& r) { return Quat(r.quat_wxyz[0], r.quat_wxyz[1], r.quat_wxyz[2], r.quat_wxyz[3]); }
+Vec3 vec_of(const std::array<double, 3>& a) {
+  return {a[0], a[1], a[2]};
+}
+Quat quat_of(const io::ImuRow& r) {
+  return Quat(r.quat_wxyz[0], r.quat_wxyz[1], r.quat_wxyz[2], r.quat_wxyz[3]);
+}
 
 SimConfig short_config(std::uint64_t seed = 21) {
   SimConfig c;
@@ -30,7 +34,8 @@ bool same_recording(const io::Recording& a, const io::Recording& b) {
     for (std::size_t s = 0; s < io::kImuCount; ++s) {
       const io::ImuRow& x = a.rows[k][s];
       const io::ImuRow& y = b.rows[k][s];
-      if (x.acc_mps2 != y.acc_mps2 || x.gyr_rad_s != y.gyr_rad_s || x.mag_ut != y.mag_ut || x.quat_wxyz != y.quat_wxyz) {
+      if (x.acc_mps2 != y.acc_mps2 || x.gyr_rad_s != y.gyr_rad_s || x.mag_ut != y.mag_ut ||
+          x.quat_wxyz != y.quat_wxyz) {
         return false;
       }
     }

@@ -105,8 +105,9 @@ void add_simulate_command(CLI::App& app) {
       ->check(CLI::PositiveNumber)
       ->capture_default_str();
   sub->add_option("--rate", opts->rate_hz, "Sample rate in Hz")->check(CLI::PositiveNumber)->capture_default_str();
-  sub->add_option("--noise", opts->noise, "Sensor errors: none, or mems (ICM-20948-like noise, bias, scale, range; "
-                                          "1 deg/min tilt drift and 2 deg heading offset on the orientation)")
+  sub->add_option("--noise", opts->noise,
+                  "Sensor errors: none, or mems (ICM-20948-like noise, bias, scale, range; "
+                  "1 deg/min tilt drift and 2 deg heading offset on the orientation)")
       ->check(CLI::IsMember({"none", "mems"}))
       ->capture_default_str();
   sub->add_option("--isolation", opts->isolation,

@@ -16,7 +16,7 @@ using Mat3 = Eigen::Matrix3d;
 constexpr double kPi = 3.14159265358979323846;
 constexpr double kDegToRad = kPi / 180.0;
 constexpr double kPelvisHeight_m = 0.95;
-constexpr double kMainRamp_s = 1.0;      // fade-in of the main motion after the isolation phase
+constexpr double kMainRamp_s = 1.0;       // fade-in of the main motion after the isolation phase
 constexpr double kIsolationLead_s = 0.5;  // standstill before the first isolated DOF
 constexpr double kIsolationLen_s = 2.5;
 constexpr double kIsolationGap_s = 0.25;
@@ -30,15 +30,23 @@ struct Jet {
   double d = 0.0;
   double dd = 0.0;
 };
-Jet operator+(Jet a, Jet b) { return {a.v + b.v, a.d + b.d, a.dd + b.dd}; }
-Jet operator*(Jet a, Jet b) { return {a.v * b.v, a.d * b.v + a.v * b.d, a.dd * b.v + 2.0 * a.d * b.d + a.v * b.dd}; }
-Jet operator*(double k, Jet a) { return {k * a.v, k * a.d, k * a.dd}; }
+Jet operator+(Jet a, Jet b) {
+  return {a.v + b.v, a.d + b.d, a.dd + b.dd};
+}
+Jet operator*(Jet a, Jet b) {
+  return {a.v * b.v, a.d * b.v + a.v * b.d, a.dd * b.v + 2.0 * a.d * b.d + a.v * b.dd};
+}
+Jet operator*(double k, Jet a) {
+  return {k * a.v, k * a.d, k * a.dd};
+}
 Jet jet_sin(Jet a) {
   const double s = std::sin(a.v);
   const double c = std::cos(a.v);
   return {s, c * a.d, c * a.dd - s * a.d * a.d};
 }
-Jet linear_in_time(double t_s, double rate, double offset) { return {rate * t_s + offset, rate, 0.0}; }
+Jet linear_in_time(double t_s, double rate, double offset) {
+  return {rate * t_s + offset, rate, 0.0};
+}
 
 // Quintic smootherstep: continuous up to the second derivative, so the window adds no jump in alpha or jerk-free
 // steps in acceleration that a numerical check would trip over.
@@ -85,8 +93,19 @@ struct Dof {
 };
 
 enum DofIndex : std::size_t {
-  kPelX, kPelY, kPelZ, kPelRoll, kPelPitch, kPelYaw,
-  kHipFlex, kHipAbd, kHipRot, kKneeFlex, kKneeAbd, kKneeRot, kDofCount
+  kPelX,
+  kPelY,
+  kPelZ,
+  kPelRoll,
+  kPelPitch,
+  kPelYaw,
+  kHipFlex,
+  kHipAbd,
+  kHipRot,
+  kKneeFlex,
+  kKneeAbd,
+  kKneeRot,
+  kDofCount
 };
 
 // Rotation with body-frame angular velocity and acceleration.
@@ -97,7 +116,9 @@ struct RotState {
 };
 
 // Rotation by angle th about an axis u fixed in both parent and child: rate and acceleration lie along u.
-RotState elementary(const Vec3& u, Jet th) { return {Eigen::AngleAxisd(th.v, u).toRotationMatrix(), u * th.d, u * th.dd}; }
+RotState elementary(const Vec3& u, Jet th) {
+  return {Eigen::AngleAxisd(th.v, u).toRotationMatrix(), u * th.d, u * th.dd};
+}
 
 // R_GC = R_GP R_PC. w_C = R_PC^T w_P + w_PC; differentiating with dR_PC^T/dt = -[w_PC]x R_PC^T gives alpha.
 RotState compose(const RotState& p, const RotState& c) {
@@ -152,8 +173,12 @@ constexpr std::uint64_t kGeometryStream = 1;
 constexpr std::uint64_t kMotionStream = 2;
 constexpr std::uint64_t kNoiseStream = 3;
 
-std::array<double, 3> to_array(const Vec3& v) { return {v.x(), v.y(), v.z()}; }
-Vec3 to_vec(const std::array<double, 3>& a) { return {a[0], a[1], a[2]}; }
+std::array<double, 3> to_array(const Vec3& v) {
+  return {v.x(), v.y(), v.z()};
+}
+Vec3 to_vec(const std::array<double, 3>& a) {
+  return {a[0], a[1], a[2]};
+}
 
 std::vector<Sine> random_sines(Rng& rng, double total_amp, int count) {
   std::vector<double> weights(static_cast<std::size_t>(count));
@@ -163,7 +188,8 @@ std::vector<Sine> random_sines(Rng& rng, double total_amp, int count) {
     sum += w;
   }
   std::vector<Sine> out;
-  for (const double w : weights) out.push_back({total_amp * w / sum, rng.uniform(0.3, 2.0), rng.uniform(0.0, 2.0 * kPi)});
+  for (const double w : weights)
+    out.push_back({total_amp * w / sum, rng.uniform(0.3, 2.0), rng.uniform(0.0, 2.0 * kPi)});
   return out;
 }
 
@@ -222,7 +248,8 @@ void LowerBodyModel::Impl::draw_geometry() {
   // Anatomical knee axis: a few degrees off the hip flexion axis, in both the frontal and transverse planes.
   const double tilt_x = rng.sign() * rng.uniform(2.0, 6.0) * kDegToRad;
   const double tilt_z = rng.sign() * rng.uniform(1.0, 4.0) * kDegToRad;
-  knee_axis_T = (Eigen::AngleAxisd(tilt_x, Vec3::UnitX()) * Eigen::AngleAxisd(tilt_z, Vec3::UnitZ()) * Vec3::UnitY()).normalized();
+  knee_axis_T = (Eigen::AngleAxisd(tilt_x, Vec3::UnitX()) * Eigen::AngleAxisd(tilt_z, Vec3::UnitZ()) * Vec3::UnitY())
+                    .normalized();
 
   // IMU sites on the skin. A: posterolateral pelvis (ellipse of half-axes 10 cm x 14 cm around the pelvis
   // origin); B: front-to-lateral mid-thigh; C: lateral shank. Outward normals give the mounting plane.
@@ -276,9 +303,9 @@ void LowerBodyModel::Impl::draw_motion() {
     const double phase0 = rng.uniform(0.0, 2.0 * kPi);
     std::array<double, kDofCount> lag{};
     for (double& l : lag) l = rng.uniform(-0.4, 0.4);
-    lag[kKneeFlex] -= 1.2;  // the knee flexes after the hip
+    lag[kKneeFlex] -= 1.2;        // the knee flexes after the hip
     lag[kPelPitch] += 0.5 * kPi;  // the pelvis tilts at the ends of the swing, not with it
-    lag[kHipRot] += kPi;  // the thigh counter-rotates against the pelvis yaw and keeps facing forward
+    lag[kHipRot] += kPi;          // the thigh counter-rotates against the pelvis yaw and keeps facing forward
     for (std::size_t j = 0; j < kDofCount; ++j) {
       const double f_hz = j == kPelZ ? 2.0 * f0_hz : f0_hz;  // the pelvis bobs twice per swing
       dofs[j].sines.push_back({amp[j], f_hz, phase0 + lag[j]});
@@ -300,14 +327,10 @@ void LowerBodyModel::Impl::draw_motion() {
   truth.isolation.clear();
   main_t0_s = 0.0;
   if (isolation) {
-    const std::array<std::pair<DofIndex, double>, 6> plan = {{{kHipFlex, 0.5},
-                                                              {kHipAbd, 0.25},
-                                                              {kHipRot, 0.3},
-                                                              {kKneeFlex, 0.45},
-                                                              {kKneeAbd, 0.12},
-                                                              {kKneeRot, 0.2}}};
-    const std::array<const char*, kDofCount> names = {"", "", "", "", "", "", "hip_flex", "hip_abd",
-                                                      "hip_rot", "knee_flex", "knee_abd", "knee_rot"};
+    const std::array<std::pair<DofIndex, double>, 6> plan = {
+        {{kHipFlex, 0.5}, {kHipAbd, 0.25}, {kHipRot, 0.3}, {kKneeFlex, 0.45}, {kKneeAbd, 0.12}, {kKneeRot, 0.2}}};
+    const std::array<const char*, kDofCount> names = {
+        "", "", "", "", "", "", "hip_flex", "hip_abd", "hip_rot", "knee_flex", "knee_abd", "knee_rot"};
     double t_s = kIsolationLead_s;
     for (const auto& [dof, iso_amp] : plan) {
       if (hinge && (dof == kKneeAbd || dof == kKneeRot)) continue;
@@ -372,10 +395,10 @@ BodyState LowerBodyModel::Impl::evaluate(double t_s) const {
   thigh.rot = compose(pelvis.rot, hip);
 
   const RotState knee_flex = elementary(knee_axis_T, q[kKneeFlex]);
-  const RotState knee = hinge ? knee_flex
-                              : compose(compose(elementary(Vec3::UnitX(), q[kKneeAbd]),
-                                                elementary(Vec3::UnitZ(), q[kKneeRot])),
-                                        knee_flex);
+  const RotState knee =
+      hinge
+          ? knee_flex
+          : compose(compose(elementary(Vec3::UnitX(), q[kKneeAbd]), elementary(Vec3::UnitZ(), q[kKneeRot])), knee_flex);
   SegState shank = point_of(thigh, knee_T);
   shank.rot = compose(thigh.rot, knee);
 
@@ -409,8 +432,12 @@ LowerBodyModel::LowerBodyModel(const SimConfig& config) : impl_(std::make_unique
 LowerBodyModel::~LowerBodyModel() = default;
 LowerBodyModel::LowerBodyModel(LowerBodyModel&&) noexcept = default;
 LowerBodyModel& LowerBodyModel::operator=(LowerBodyModel&&) noexcept = default;
-BodyState LowerBodyModel::evaluate(double t_s) const { return impl_->evaluate(t_s); }
-const Truth& LowerBodyModel::truth() const { return impl_->truth; }
+BodyState LowerBodyModel::evaluate(double t_s) const {
+  return impl_->evaluate(t_s);
+}
+const Truth& LowerBodyModel::truth() const {
+  return impl_->truth;
+}
 
 namespace {
 
@@ -423,14 +450,16 @@ void validate(const SimConfig& c) {
   }
   if (c.duration_s * c.rate_hz > kMaxSamples) throw std::invalid_argument("duration_s * rate_hz is too large");
   const NoiseConfig& n = c.noise;
-  for (const double x : {n.gyr_noise_rad_s, n.acc_noise_mps2, n.gyr_bias_rad_s, n.acc_bias_mps2, n.gyr_scale_err,
-                         n.acc_scale_err, n.acc_range_mps2, n.gyr_range_rad_s, n.mag_noise_ut,
-                         n.ori_tilt_rw_deg_sqrt_s, n.ori_heading_offset_deg}) {
+  for (const double x :
+       {n.gyr_noise_rad_s, n.acc_noise_mps2, n.gyr_bias_rad_s, n.acc_bias_mps2, n.gyr_scale_err, n.acc_scale_err,
+        n.acc_range_mps2, n.gyr_range_rad_s, n.mag_noise_ut, n.ori_tilt_rw_deg_sqrt_s, n.ori_heading_offset_deg}) {
     if (!std::isfinite(x) || x < 0.0) throw std::invalid_argument("noise parameters must be finite and >= 0");
   }
 }
 
-double saturate(double x, double range) { return range > 0.0 ? std::clamp(x, -range, range) : x; }
+double saturate(double x, double range) {
+  return range > 0.0 ? std::clamp(x, -range, range) : x;
+}
 
 }  // namespace
 

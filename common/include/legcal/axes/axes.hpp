@@ -225,8 +225,8 @@ template <typename S>
 struct HipAxisOptions {
   S window_s = S(2);
   S step_s = S(0.5);
-  S min_planarity = S(0.95);     ///< share of the window's rate energy along its dominant axis
-  S min_energy_rad2_s2 = S(0.2);  ///< mean squared rate: at least ~0.45 rad/s RMS
+  S min_planarity = S(0.95);         ///< share of the window's rate energy along its dominant axis
+  S min_energy_rad2_s2 = S(0.2);     ///< mean squared rate: at least ~0.45 rad/s RMS
   S max_angle_to_knee_rad = S(0.6);  ///< flexion is the single-axis phase closest to the knee axis
 };
 

@@ -44,7 +44,7 @@ enum class CalibStatus : std::uint8_t {
   kNonFiniteInput,          ///< a NaN or Inf in the window
   kNeedsOrientation,        ///< the method needs S_quat_* and the recording has none
   kTooFewSamples,
-  kAxisEstimationFailed,    ///< joint axes could not be estimated (no rotation?) and were not given
+  kAxisEstimationFailed,  ///< joint axes could not be estimated (no rotation?) and were not given
 };
 
 [[nodiscard]] constexpr const char* to_string(CalibStatus s) noexcept {
@@ -83,13 +83,13 @@ struct CalibOptions {
   /// The hinge convention (models/hinge.hpp) on every method's knee vectors. Off only to reproduce the paper's
   /// uncorrected Seel column.
   bool apply_hinge_convention = true;
-  S coupling_sigma_m = S(0.01);      ///< how far (15) lets the hip-knee vector leave the axes' plane
+  S coupling_sigma_m = S(0.01);  ///< how far (15) lets the hip-knee vector leave the axes' plane
   S excitation_reference_m = S(0.005);
-  S min_excitation = S(0.25);        ///< below: insufficient_excitation (worst 1-sigma > 2 cm by default)
-  LeverArms<S> initial;              ///< start of the Seel solves, and of the coupled solve if coupled_from_initial
+  S min_excitation = S(0.25);  ///< below: insufficient_excitation (worst 1-sigma > 2 cm by default)
+  LeverArms<S> initial;        ///< start of the Seel solves, and of the coupled solve if coupled_from_initial
   bool coupled_from_initial = false;
   int max_iterations = 100;
-  S robust_scale_sigmas = S(2);      ///< Huber knee at this many residual sigmas (auto)
+  S robust_scale_sigmas = S(2);  ///< Huber knee at this many residual sigmas (auto)
 };
 
 template <typename S>
@@ -143,7 +143,9 @@ template <typename S>
   return solve_psd<S, 6>(a, p * ln.mtb);
 }
 
-[[nodiscard]] inline int status_rank(solver::Status s) noexcept { return solver::converged(s) ? 0 : 1; }
+[[nodiscard]] inline int status_rank(solver::Status s) noexcept {
+  return solver::converged(s) ? 0 : 1;
+}
 
 }  // namespace detail
 
@@ -295,13 +297,26 @@ template <typename S>
         pc.knee_axis_c = r.knee_axis_c;
       }
       solver::LevenbergMarquardt<S, 12> lm(so);
-      const auto summary = lm.solve(RelativeProblem<S>(frames, pc), x);
-      r.solver_status = summary.status;
-      r.iterations = summary.iterations;
-      r.initial_cost = summary.initial_cost;
-      r.final_cost = summary.final_cost;
+      if (opt.method == Method::kCoupled) {
+        // Least squares: the data enter through their normal equations, read once above.
+        const CompressedRelativeProblem<S> problem(hip, knee, pc);
+        const S offset = lin_cost - problem.compressed_data_cost(x_lin);
+        const auto summary = lm.solve(problem, x);
+        r.solver_status = summary.status;
+        r.iterations = summary.iterations;
+        r.initial_cost = summary.initial_cost + offset;
+        r.final_cost = summary.final_cost + offset;
+        const S data_cost = std::max(problem.compressed_data_cost(x) + offset, S(0));
+        r.residual_rms = std::sqrt(S(2) * data_cost / S(rows));
+      } else {
+        const auto summary = lm.solve(RelativeProblem<S>(frames, pc), x);
+        r.solver_status = summary.status;
+        r.iterations = summary.iterations;
+        r.initial_cost = summary.initial_cost;
+        r.final_cost = summary.final_cost;
+        r.residual_rms = std::sqrt(S(2) * summary.final_cost / S(summary.residual_count));
+      }
       h = lm.normal_equations().jtj();
-      r.residual_rms = std::sqrt(S(2) * summary.final_cost / S(summary.residual_count));
     }
   }
 

@@ -39,7 +39,9 @@ enum class PreprocessError : std::uint8_t { kBadRate, kBadFilter, kTooFewSamples
 }
 
 /// Upper bound of output frames for an input length (use it to size the output buffer).
-[[nodiscard]] constexpr std::size_t preprocess_max_output(std::size_t input_count) noexcept { return input_count; }
+[[nodiscard]] constexpr std::size_t preprocess_max_output(std::size_t input_count) noexcept {
+  return input_count;
+}
 
 /// Returns the number of frames written to out. in[i].alpha_rad_s2 is ignored.
 template <typename S>
@@ -86,8 +88,12 @@ template <typename S>
 
   // Per-sample filtered values at full rate, computed on demand (no intermediate buffers).
   auto filtered = [&](std::ptrdiff_t c, std::size_t imu, Vec3<S>* acc, Vec3<S>* gyr, Vec3<S>* alpha) {
-    auto get_gyr = [&](std::ptrdiff_t i) -> const Vec3<S>& { return in[static_cast<std::size_t>(i)].imu[imu].gyr_rad_s; };
-    auto get_acc = [&](std::ptrdiff_t i) -> const Vec3<S>& { return in[static_cast<std::size_t>(i)].imu[imu].acc_mps2; };
+    auto get_gyr = [&](std::ptrdiff_t i) -> const Vec3<S>& {
+      return in[static_cast<std::size_t>(i)].imu[imu].gyr_rad_s;
+    };
+    auto get_acc = [&](std::ptrdiff_t i) -> const Vec3<S>& {
+      return in[static_cast<std::size_t>(i)].imu[imu].acc_mps2;
+    };
     if (use_sg) {
       sg->apply(get_gyr, c, opt.smooth_signals ? gyr : nullptr, alpha);
       if (opt.smooth_signals) {

@@ -2,6 +2,11 @@
 // Parameter order is always LeverArms order: [l_mA, l_mB, l_nB, l_nC] for 12, or [l_1, l_2] of one joint for 6.
 #pragma once
 
+#include <cmath>
+#include <limits>
+
+#include <Eigen/Eigenvalues>
+
 #include "legcal/models/coupling.hpp"
 #include "legcal/models/relative.hpp"
 #include "legcal/models/seel.hpp"
@@ -153,5 +158,57 @@ template <typename S>
   total.mtm.template triangularView<Eigen::StrictlyLower>() = total.mtm.transpose();
   return total;
 }
+
+/// Model (13) is linear, so its cost over the whole window is a quadratic form in x: 1/2 |M x - b|^2 =
+/// 1/2 |R x - z|^2 + const with R'R = M'M and R'z = M'b. This problem carries only those 12 rows (from the one-pass
+/// normal equations) plus the constraint residuals of a RelativeProblemConfig, so every LM iteration costs O(1)
+/// instead of a pass over the window: the coupled method reads the data once. Not for robust losses (they
+/// reweight per sample; use RelativeProblem).
+template <typename S>
+class CompressedRelativeProblem {
+ public:
+  CompressedRelativeProblem(const LinearNormal<S>& hip, const LinearNormal<S>& knee,
+                            const RelativeProblemConfig<S>& constraints) noexcept
+      : constraints_(Span<const KinFrame<S>>(), constraints) {
+    add_root(hip, 0);
+    add_root(knee, 6);
+  }
+
+  template <class Sink>
+  void evaluate(const VecN<S, 12>& x, Sink& sink) const noexcept {
+    const VecN<S, 12> r = root_ * x - z_;
+    if (sink.wants_jacobian()) {
+      sink.add_exact(r, root_);
+    } else {
+      sink.add_exact(r);
+    }
+    constraints_.evaluate(x, sink);  // no frames: only the coupling and the hinge prior
+  }
+
+  /// 1/2 |R x - z|^2: the data cost up to the constant the caller knows from one residual pass.
+  [[nodiscard]] S compressed_data_cost(const VecN<S, 12>& x) const noexcept {
+    return S(0.5) * (root_ * x - z_).squaredNorm();
+  }
+
+ private:
+  // Square root by eigendecomposition, so a (near-)null direction, the hinge knee's, gets a zero row, not NaN.
+  void add_root(const LinearNormal<S>& ln, int offset) noexcept {
+    const Eigen::SelfAdjointEigenSolver<MatN<S, 6>> es(ln.mtm);
+    const S tol = es.eigenvalues()(5) * std::numeric_limits<S>::epsilon() * S(16);
+    for (int i = 0; i < 6; ++i) {
+      const S lambda = es.eigenvalues()(i);
+      if (!(lambda > tol)) {
+        continue;
+      }
+      const S root = std::sqrt(lambda);
+      root_.template block<1, 6>(offset + i, offset) = root * es.eigenvectors().col(i).transpose();
+      z_(offset + i) = es.eigenvectors().col(i).dot(ln.mtb) / root;
+    }
+  }
+
+  MatN<S, 12> root_ = MatN<S, 12>::Zero();
+  VecN<S, 12> z_ = VecN<S, 12>::Zero();
+  RelativeProblem<S> constraints_;
+};
 
 }  // namespace legcal::calib

@@ -17,8 +17,8 @@ struct HingeCorrection {
 
 /// Requires unit axes r_nb (in B) and r_nc (in C) describing the same physical axis with consistent sign.
 template <typename S>
-[[nodiscard]] HingeCorrection<S> hinge_closest_point(const Vec3<S>& l_nb_m, const Vec3<S>& l_nc_m,
-                                                     const Vec3<S>& r_nb, const Vec3<S>& r_nc) noexcept {
+[[nodiscard]] HingeCorrection<S> hinge_closest_point(const Vec3<S>& l_nb_m, const Vec3<S>& l_nc_m, const Vec3<S>& r_nb,
+                                                     const Vec3<S>& r_nc) noexcept {
   const S s = S(0.5) * (r_nb.dot(l_nb_m) + r_nc.dot(l_nc_m));
   return {l_nb_m - s * r_nb, l_nc_m - s * r_nc, s};
 }

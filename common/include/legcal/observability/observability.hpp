@@ -22,9 +22,9 @@ struct Observability {
   VecN<S, N> eigenvalues = VecN<S, N>::Zero();   ///< of the FIM, ascending
   MatN<S, N> eigenvectors = MatN<S, N>::Zero();  ///< columns match eigenvalues
   S condition_number = std::numeric_limits<S>::infinity();
-  int rank = 0;                                   ///< eigenvalues above the numeric threshold
-  MatN<S, N> covariance = MatN<S, N>::Zero();     ///< pseudo-inverse of the FIM (within the observable subspace)
-  VecN<S, N> std = VecN<S, N>::Zero();            ///< sqrt of the covariance diagonal; +inf where unobservable
+  int rank = 0;                                ///< eigenvalues above the numeric threshold
+  MatN<S, N> covariance = MatN<S, N>::Zero();  ///< pseudo-inverse of the FIM (within the observable subspace)
+  VecN<S, N> std = VecN<S, N>::Zero();         ///< sqrt of the covariance diagonal; +inf where unobservable
   [[nodiscard]] VecN<S, N> weakest_direction() const noexcept { return eigenvectors.col(0); }
 };
 
@@ -57,7 +57,7 @@ template <typename S, int N>
   for (int i = 0; i < N; ++i) {
     // A parameter that has a visible share in an unobservable direction has no finite uncertainty.
     o.std(i) = unobservable_mass(i) > S(1e-3) ? std::numeric_limits<S>::infinity()
-                                               : std::sqrt(std::max(o.covariance(i, i), S(0)));
+                                              : std::sqrt(std::max(o.covariance(i, i), S(0)));
   }
   return o;
 }

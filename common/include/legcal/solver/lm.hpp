@@ -57,16 +57,16 @@ enum class Loss : std::uint8_t { kTrivial, kHuber, kCauchy };
 template <typename S>
 struct Options {
   int max_iterations = 100;
-  S gradient_tolerance = S(1e-10);  ///< on max |J^T r|, in cost units per parameter unit
+  S gradient_tolerance = S(1e-10);                               ///< on max |J^T r|, in cost units per parameter unit
   S step_tolerance = std::numeric_limits<S>::epsilon() * S(16);  ///< relative: |dx| <= tol (|x| + tol)
   S cost_tolerance = std::numeric_limits<S>::epsilon() * S(16);  ///< relative cost decrease
-  S initial_damping = S(1e-4);      ///< lambda relative to the diagonal of J^T J (Marquardt scaling)
+  S initial_damping = S(1e-4);  ///< lambda relative to the diagonal of J^T J (Marquardt scaling)
   S max_damping = S(1e16);
   /// This many rejected steps in a row end the solve as kNoProgress: the local model keeps promising a decrease
   /// the cost does not show (an inconsistent Jacobian, or rounding noise far above the tolerances).
   int max_consecutive_rejections = 12;
   Loss loss = Loss::kTrivial;
-  S loss_scale = S(1);              ///< residual-block norm where the robust loss starts to bend
+  S loss_scale = S(1);  ///< residual-block norm where the robust loss starts to bend
 };
 
 template <typename S>
@@ -98,10 +98,8 @@ template <typename S>
         const S r = std::sqrt(s);
         return {S(2) * scale * r - c2, scale / r};
       }
-    case Loss::kCauchy:
-      return {c2 * std::log1p(s / c2), S(1) / (S(1) + s / c2)};
-    case Loss::kTrivial:
-      break;
+    case Loss::kCauchy: return {c2 * std::log1p(s / c2), S(1) / (S(1) + s / c2)};
+    case Loss::kTrivial: break;
   }
   return {s, S(1)};
 }
@@ -192,8 +190,10 @@ class NormalEquations {
         finite_ = false;
         return;
       }
-      chunk_jtj_.template selfadjointView<Eigen::Upper>().rankUpdate(j->transpose(), lv.weight);
-      chunk_jtr_.noalias() += lv.weight * (j->transpose() * r);
+      const S w = lv.weight;
+      chunk_jtj_.template selfadjointView<Eigen::Upper>().rankUpdate(j->transpose(), w);
+      const VecN<S, N> jtr = j->transpose() * r;
+      chunk_jtr_ += w * jtr;
     }
     if (++in_chunk_ == kChunk) {
       jtj_ += chunk_jtj_;

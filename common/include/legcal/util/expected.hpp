@@ -22,7 +22,9 @@ template <typename E>
 template <typename T, typename E>
 class [[nodiscard]] Expected {
  public:
-  Expected(const T& value) : has_value_(true) { new (&storage_.value) T(value); }  // NOLINT(google-explicit-constructor)
+  Expected(const T& value) : has_value_(true) {
+    new (&storage_.value) T(value);
+  }  // NOLINT(google-explicit-constructor)
   Expected(T&& value) : has_value_(true) { new (&storage_.value) T(std::move(value)); }  // NOLINT
   template <typename G>
   Expected(Unexpected<G> u) : has_value_(false) {  // NOLINT(google-explicit-constructor)
@@ -57,10 +59,22 @@ class [[nodiscard]] Expected {
   [[nodiscard]] bool has_value() const noexcept { return has_value_; }
   explicit operator bool() const noexcept { return has_value_; }
 
-  [[nodiscard]] T& value() & { check(has_value_); return storage_.value; }
-  [[nodiscard]] const T& value() const& { check(has_value_); return storage_.value; }
-  [[nodiscard]] T&& value() && { check(has_value_); return std::move(storage_.value); }
-  [[nodiscard]] const E& error() const& { check(!has_value_); return storage_.error; }
+  [[nodiscard]] T& value() & {
+    check(has_value_);
+    return storage_.value;
+  }
+  [[nodiscard]] const T& value() const& {
+    check(has_value_);
+    return storage_.value;
+  }
+  [[nodiscard]] T&& value() && {
+    check(has_value_);
+    return std::move(storage_.value);
+  }
+  [[nodiscard]] const E& error() const& {
+    check(!has_value_);
+    return storage_.error;
+  }
 
   T& operator*() & { return value(); }
   const T& operator*() const& { return value(); }

@@ -41,10 +41,11 @@ struct PipelineResult {
 /// to_frames + preprocess + calibrate. Errors are input problems; a solved-but-not-ok calibration is a result.
 template <typename S>
 [[nodiscard]] Expected<PipelineResult<S>, std::string> run_pipeline(const io::Recording& rec,
-                                                                     const PipelineOptions<S>& options);
+                                                                    const PipelineOptions<S>& options);
 
 /// The result JSON documented in the README ("legcal calibrate").
-[[nodiscard]] nlohmann::json result_to_json(const PipelineResult<double>& r, const PipelineOptions<double>& options);
+[[nodiscard]] nlohmann::ordered_json result_to_json(const PipelineResult<double>& r,
+                                                    const PipelineOptions<double>& options);
 
 /// Human-readable summary (a few lines).
 [[nodiscard]] std::string result_summary(const PipelineResult<double>& r);
@@ -53,3 +54,16 @@ template <typename S>
 [[nodiscard]] bool parse_axis(const std::string& text, Vec3<double>* out);
 
 }  // namespace legcal::host
+
+// The pipeline is instantiated once per scalar in this library (pipeline_double.cpp, pipeline_float.cpp); other
+// translation units link to those instead of compiling the templates again.
+namespace legcal {
+extern template calib::CalibResult<double> calib::calibrate<double>(Span<const KinFrame<double>>, double, bool,
+                                                                    const calib::CalibOptions<double>&) noexcept;
+extern template calib::CalibResult<float> calib::calibrate<float>(Span<const KinFrame<float>>, float, bool,
+                                                                  const calib::CalibOptions<float>&) noexcept;
+extern template Expected<std::size_t, calib::PreprocessError> calib::preprocess<double>(
+    Span<const KinFrame<double>>, double, const calib::PreprocessOptions<double>&, Span<KinFrame<double>>) noexcept;
+extern template Expected<std::size_t, calib::PreprocessError> calib::preprocess<float>(
+    Span<const KinFrame<float>>, float, const calib::PreprocessOptions<float>&, Span<KinFrame<float>>) noexcept;
+}  // namespace legcal

@@ -13,14 +13,14 @@ inline constexpr std::array<char, kImuCount> kImuLetters = {'A', 'B', 'C'};
 
 /// One IMU at one sample instant. Units are SI; see the README for sign conventions.
 struct ImuRow {
-  std::array<double, 3> acc_mps2{};   ///< specific force, +9.81 m/s^2 up at rest
-  std::array<double, 3> gyr_rad_s{};  ///< angular rate in the IMU frame
-  std::array<double, 3> mag_ut{};     ///< magnetic field, valid only if Recording::has_mag[s]
+  std::array<double, 3> acc_mps2{};                     ///< specific force, +9.81 m/s^2 up at rest
+  std::array<double, 3> gyr_rad_s{};                    ///< angular rate in the IMU frame
+  std::array<double, 3> mag_ut{};                       ///< magnetic field, valid only if Recording::has_mag[s]
   std::array<double, 4> quat_wxyz{1.0, 0.0, 0.0, 0.0};  ///< R_GS as unit quaternion, valid if has_quat[s]
 };
 
 struct Recording {
-  std::vector<double> t_s;                         ///< strictly increasing sample times
+  std::vector<double> t_s;                          ///< strictly increasing sample times
   std::vector<std::array<ImuRow, kImuCount>> rows;  ///< rows.size() == t_s.size()
   std::array<bool, kImuCount> has_imu{};            ///< acc + gyro columns present for A, B, C
   std::array<bool, kImuCount> has_mag{};

@@ -45,7 +45,7 @@ struct SimConfig {
   std::uint64_t seed = 1;
   double duration_s = 60.0;
   double rate_hz = 100.0;
-  bool knee_hinge = true;  ///< types 0 and 1 only: type 2 always has a 3-DOF knee, as in the paper
+  bool knee_hinge = true;       ///< types 0 and 1 only: type 2 always has a 3-DOF knee, as in the paper
   bool random_mounting = true;  ///< random IMU-to-segment orientation; false = IMU axes equal segment axes
   /// Random mounting: IMU z is the skin normal, x points up the segment, then a uniform in-plane rotation of at
   /// most this many degrees (a garment pocket fixes it only roughly; 180 = any) and a tilt of up to 10 degrees.
@@ -71,7 +71,7 @@ struct Truth {
   /// For a 3-DOF knee they equal the anatomical ones.
   std::array<double, 3> l_mA{}, l_mB{}, l_nB{}, l_nC{};
   std::array<double, 3> l_nB_anatomical{}, l_nC_anatomical{};  ///< the simulated knee centre
-  std::array<double, 3> hip_axis_B{};   ///< hip flexion axis (unit), B frame
+  std::array<double, 3> hip_axis_B{};                          ///< hip flexion axis (unit), B frame
   std::array<double, 3> knee_axis_B{};  ///< knee flexion axis (unit), B frame (at zero knee abd/rot for 3 DOF)
   std::array<double, 3> knee_axis_C{};  ///< knee flexion axis (unit), C frame
   bool knee_hinge = true;
@@ -80,9 +80,9 @@ struct Truth {
   double thigh_length_m = 0.0;
   double knee_axis_tilt_deg = 0.0;  ///< angle between knee axis and hip flexion axis
   std::array<double, 3> hip_centre_pelvis_m{};
-  std::array<std::array<double, 3>, io::kImuCount> imu_pos_segment_m{};     ///< IMU origin in its segment frame
-  std::array<std::array<double, 4>, io::kImuCount> mount_quat_wxyz{};        ///< R_segment_IMU
-  double main_motion_start_s = 0.0;  ///< end of the isolation phase (0 without one)
+  std::array<std::array<double, 3>, io::kImuCount> imu_pos_segment_m{};  ///< IMU origin in its segment frame
+  std::array<std::array<double, 4>, io::kImuCount> mount_quat_wxyz{};    ///< R_segment_IMU
+  double main_motion_start_s = 0.0;                                      ///< end of the isolation phase (0 without one)
   std::vector<IsolationWindow> isolation;
 };
 

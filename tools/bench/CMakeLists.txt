@@ -1,0 +1,10 @@
+# legcal_solver_bench: our streaming Levenberg-Marquardt vs Ceres (DENSE_QR) on the paper's coupled 12-parameter
+# problem, 60 s at 100 Hz of simulated consumer-MEMS data. Built only with LEGCAL_BENCH (tools/CMakeLists.txt).
+find_package(Ceres REQUIRED)
+find_package(benchmark REQUIRED)
+
+add_executable(legcal_solver_bench solver_bench.cpp)
+target_link_libraries(legcal_solver_bench
+  PRIVATE legcal_host_calib legcal_sim Ceres::ceres benchmark::benchmark legcal_warnings)
+# Ceres, glog and gflags live under /usr/include, a system directory, so their headers do not trip -Werror; the
+# imported targets' include directories are SYSTEM as well should they ever point elsewhere.
