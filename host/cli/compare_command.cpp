@@ -75,10 +75,10 @@ int run_compare(const CompareArgs& a) {
       perp = (e - e.dot(ax.normalized()) * ax.normalized()).norm();
     }
     sum3 += e.squaredNorm();
-    std::printf("%-5s [%+7.4f %+7.4f %+7.4f] [%+7.4f %+7.4f %+7.4f] %10.2f %12.2f\n", keys[k], est[k].x(), est[k].y(),
+    std::printf("%-5s [%+7.4f %+7.4f %+7.4f] [%+7.4f %+7.4f %+7.4f] %10.4f %12.4f\n", keys[k], est[k].x(), est[k].y(),
                 est[k].z(), tru[k].x(), tru[k].y(), tru[k].z(), 1e3 * e.norm(), 1e3 * perp);
   }
-  std::printf("RMSE over the 4 vectors: %.2f mm (status %s)\n", 1e3 * std::sqrt(sum3 / 4.0),
+  std::printf("RMSE over the 4 vectors: %.4f mm (status %s)\n", 1e3 * std::sqrt(sum3 / 4.0),
               res.value("status", std::string("?")).c_str());
   return 0;
 }

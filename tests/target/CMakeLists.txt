@@ -34,11 +34,6 @@ target_link_options(legcal_target PRIVATE
   # newlib's assembly objects (memset, sbrk) carry no .note.GNU-stack; meaningless on a Cortex-M.
   $<$<VERSION_GREATER_EQUAL:${CMAKE_C_COMPILER_VERSION},12>:-Wl,--no-warn-execstack>)
 target_link_libraries(legcal_target PRIVATE m)
-# GCC 12 at -Os reports a false -Wdangling-pointer in Eigen 3.4's scalar_constant_op (it stores the scalar by
-# value) from `lv.weight * (j->transpose() * r)` in solver/lm.hpp. Off for this image only.
-if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND CMAKE_CXX_COMPILER_VERSION VERSION_GREATER_EQUAL 12)
-  target_compile_options(legcal_target PRIVATE $<$<COMPILE_LANGUAGE:CXX>:-Wno-dangling-pointer>)
-endif()
 
 # Post-build: flash / RAM figures, and fail the build if the link pulled in the heap, stdio or exceptions.
 find_program(LEGCAL_ARM_NM arm-none-eabi-nm REQUIRED)

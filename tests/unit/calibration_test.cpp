@@ -235,3 +235,29 @@ TEST(Calibration, UncertaintyShrinksWithNoiseAndCoversTheError) {
 
 }  // namespace
 }  // namespace legcal
+
+namespace legcal {
+namespace {
+
+TEST(Calibration, HipFlexionAxisComesFromTheIsolationPhase) {
+  sim::SimConfig c;
+  c.motion_type = 1;  // paper type 1 starts with each DOF moved on its own
+  c.seed = 4;
+  c.duration_s = 40.0;
+  const auto out = sim::simulate(c);
+  ASSERT_FALSE(out.truth.isolation.empty());
+  host::PipelineOptions<double> o;
+  o.calib.method = calib::Method::kRelative;
+  const auto r = host::run_pipeline<double>(out.rec, o);
+  ASSERT_TRUE(r.has_value()) << r.error();
+  EXPECT_TRUE(r->result.hip_axis_estimated);
+  EXPECT_TRUE(r->result.hip_axis_from_isolation);
+  const double cos_angle = r->result.hip_axis_b.dot(v(out.truth.hip_axis_B));
+  EXPECT_GT(std::abs(cos_angle), std::cos(2.0 * M_PI / 180.0)) << "angle "
+                                                                << std::acos(std::abs(cos_angle)) * 180 / M_PI;
+  // Its sign follows the knee axis, so the axes' plane normal is well defined.
+  EXPECT_GT(r->result.hip_axis_b.dot(r->result.knee_axis_b), 0.0);
+}
+
+}  // namespace
+}  // namespace legcal

@@ -174,12 +174,11 @@ template <typename S>
 legcal::solver::Summary<S> solve_legcal(const std::vector<KinFrame<S>>& frames,
                                         const legcal::calib::RelativeProblemConfig<S>& config, VecN<S, 12>& x) {
   const Span<const KinFrame<S>> window(frames.data(), frames.size());
-  const auto hip = legcal::calib::accumulate_relative_linear(window, Joint::kHip);
-  const auto knee = legcal::calib::accumulate_relative_linear(window, Joint::kKnee);
+  const auto normals = legcal::calib::accumulate_relative_linear(window);
   legcal::solver::Options<S> options;
   options.max_iterations = kMaxIterations;
   legcal::solver::LevenbergMarquardt<S, 12> lm(options);
-  return lm.solve(legcal::calib::CompressedRelativeProblem<S>(hip, knee, config), x);
+  return lm.solve(legcal::calib::CompressedRelativeProblem<S>(normals.hip, normals.knee, config), x);
 }
 
 /// For context: the same problem streamed sample by sample on every LM iteration (what a robust loss needs).
@@ -192,6 +191,134 @@ legcal::solver::Summary<S> solve_streamed(const std::vector<KinFrame<S>>& frames
   return lm.solve(legcal::calib::RelativeProblem<S>(Span<const KinFrame<S>>(frames.data(), frames.size()), config),
                   x);
 }
+
+// ---------------------------------------------------------------------------------------------------------------
+// Ceres. The per-sample constants (K matrices, relative rotations) are computed once at construction, outside
+// Solve(); legcal recomputes them in its one data pass. That favours Ceres, so the measured ratio is conservative.
+
+/// (13a) and (13b) of one sample: residuals [e_m; e_n], parameters x = [l_mA, l_mB, l_nB, l_nC].
+class SampleCost {
+ public:
+  explicit SampleCost(const KinFrame<double>& f)
+      : acc_a_(f[ImuId::kA].acc_mps2),
+        acc_b_(f[ImuId::kB].acc_mps2),
+        acc_c_(f[ImuId::kC].acc_mps2),
+        k_a_(legcal::kin::k_matrix(f[ImuId::kA])),
+        k_b_(legcal::kin::k_matrix(f[ImuId::kB])),
+        k_c_(legcal::kin::k_matrix(f[ImuId::kC])),
+        r_ab_(legcal::kin::relative_rotation(f[ImuId::kA].q_gs, f[ImuId::kB].q_gs)),
+        r_cb_(legcal::kin::relative_rotation(f[ImuId::kC].q_gs, f[ImuId::kB].q_gs)) {}
+
+  template <typename T>
+  bool operator()(const T* const x, T* residual) const {
+    using V3 = Eigen::Matrix<T, 3, 1>;
+    const Eigen::Map<const V3> l_ma(x);
+    const Eigen::Map<const V3> l_mb(x + 3);
+    const Eigen::Map<const V3> l_nb(x + 6);
+    const Eigen::Map<const V3> l_nc(x + 9);
+    Eigen::Map<V3> e_m(residual);
+    Eigen::Map<V3> e_n(residual + 3);
+    const V3 joint_b_m = acc_b_.template cast<T>() - V3(k_b_.template cast<T>() * l_mb);
+    const V3 joint_b_n = acc_b_.template cast<T>() - V3(k_b_.template cast<T>() * l_nb);
+    e_m = acc_a_.template cast<T>() - V3(k_a_.template cast<T>() * l_ma) - V3(r_ab_.template cast<T>() * joint_b_m);
+    e_n = acc_c_.template cast<T>() - V3(k_c_.template cast<T>() * l_nc) - V3(r_cb_.template cast<T>() * joint_b_n);
+    return true;
+  }
+
+ private:
+  Eigen::Vector3d acc_a_, acc_b_, acc_c_;
+  Eigen::Matrix3d k_a_, k_b_, k_c_, r_ab_, r_cb_;
+};
+
+/// The four weighted coupling residuals (15), as models/coupling.hpp times RelativeProblem's weights.
+class CouplingCost {
+ public:
+  CouplingCost(const Eigen::Vector3d& n_p1, double weight_15a, double weight_15b)
+      : n_p1_(n_p1), weight_15a_(weight_15a), weight_15b_(weight_15b) {}
+
+  template <typename T>
+  bool operator()(const T* const x, T* residual) const {
+    using V3 = Eigen::Matrix<T, 3, 1>;
+    const Eigen::Map<const V3> l_mb(x + 3);
+    const Eigen::Map<const V3> l_nb(x + 6);
+    const V3 n_p1 = n_p1_.cast<T>();
+    const V3 n_p2 = l_mb.cross(l_nb);
+    const V3 l_p12 = n_p1.cross(n_p2);
+    const V3 l_mn = l_mb - l_nb;
+    const V3 e_a = l_mn.cross(l_p12);
+    for (int i = 0; i < 3; ++i) {
+      residual[i] = T(weight_15a_) * e_a(i);
+    }
+    residual[3] = T(weight_15b_) * n_p1.dot(l_mn);
+    return true;
+  }
+
+ private:
+  Eigen::Vector3d n_p1_;
+  double weight_15a_;
+  double weight_15b_;
+};
+
+/// RelativeProblem's hinge prior: w (r_nB . l_nB + r_nC . l_nC).
+class HingePriorCost {
+ public:
+  HingePriorCost(const Eigen::Vector3d& axis_b, const Eigen::Vector3d& axis_c, double weight)
+      : axis_b_(axis_b), axis_c_(axis_c), weight_(weight) {}
+
+  template <typename T>
+  bool operator()(const T* const x, T* residual) const {
+    using V3 = Eigen::Matrix<T, 3, 1>;
+    const Eigen::Map<const V3> l_nb(x + 6);
+    const Eigen::Map<const V3> l_nc(x + 9);
+    residual[0] = T(weight_) * (axis_b_.cast<T>().dot(l_nb) + axis_c_.cast<T>().dot(l_nc));
+    return true;
+  }
+
+ private:
+  Eigen::Vector3d axis_b_;
+  Eigen::Vector3d axis_c_;
+  double weight_;
+};
+
+void build_ceres_problem(const BenchData& d, double* x, ceres::Problem& problem) {
+  for (const KinFrame<double>& f : d.frames) {
+    problem.AddResidualBlock(new ceres::AutoDiffCostFunction<SampleCost, 6, 12>(new SampleCost(f)), nullptr, x);
+  }
+  problem.AddResidualBlock(new ceres::AutoDiffCostFunction<CouplingCost, 4, 12>(new CouplingCost(
+                               d.config.n_p1, d.config.weight_15a, d.config.weight_15b)),
+                           nullptr, x);
+  if (d.config.hinge_prior_weight > 0.0) {
+    problem.AddResidualBlock(new ceres::AutoDiffCostFunction<HingePriorCost, 1, 12>(new HingePriorCost(
+                                 d.config.knee_axis_b, d.config.knee_axis_c, d.config.hinge_prior_weight)),
+                             nullptr, x);
+  }
+}
+
+/// The parameter block lives here, at a fixed address, next to the problem that points at it.
+struct CeresSetup {
+  explicit CeresSetup(const BenchData& d) : x(d.start) { build_ceres_problem(d, x.data(), problem); }
+  CeresSetup(const CeresSetup&) = delete;
+  CeresSetup& operator=(const CeresSetup&) = delete;
+  Params x;
+  ceres::Problem problem;
+};
+
+ceres::Solver::Options ceres_options() {
+  ceres::Solver::Options o;
+  o.linear_solver_type = ceres::DENSE_QR;
+  o.minimizer_type = ceres::TRUST_REGION;
+  o.trust_region_strategy_type = ceres::LEVENBERG_MARQUARDT;
+  o.max_num_iterations = kMaxIterations;
+  o.function_tolerance = 1e-14;
+  o.gradient_tolerance = 1e-14;
+  o.parameter_tolerance = 1e-12;
+  o.num_threads = 1;
+  o.logging_type = ceres::SILENT;
+  o.minimizer_progress_to_stdout = false;
+  return o;
+}
+
+int ceres_iterations(const ceres::Solver::Summary& s) { return s.num_successful_steps + s.num_unsuccessful_steps; }
 
 // ---------------------------------------------------------------------------------------------------------------
 // Agreement check and benchmarks
@@ -307,10 +434,9 @@ void register_benchmarks(const BenchData& d) {
     const VecN<double, 6> knee_c =
         legcal::models::hinge_null_direction(d.config.knee_axis_b, d.config.knee_axis_c).tail<6>().normalized();
     for (auto _ : state) {
-      const auto hip = legcal::calib::accumulate_relative_linear(frames, Joint::kHip);
-      const auto knee = legcal::calib::accumulate_relative_linear(frames, Joint::kKnee);
-      VecN<double, 6> xh = legcal::calib::detail::solve_psd<double, 6>(hip.mtm, hip.mtb);
-      VecN<double, 6> xk = legcal::calib::detail::solve_constrained(knee, knee_c);
+      const auto normals = legcal::calib::accumulate_relative_linear(frames);
+      VecN<double, 6> xh = legcal::calib::detail::solve_psd<double, 6>(normals.hip.mtm, normals.hip.mtb);
+      VecN<double, 6> xk = legcal::calib::detail::solve_constrained(normals.knee, knee_c);
       benchmark::DoNotOptimize(xh.data());
       benchmark::DoNotOptimize(xk.data());
       benchmark::ClobberMemory();

@@ -245,8 +245,9 @@ template <typename S>
     r.final_cost = sh.final_cost + sk.final_cost;
     r.residual_rms = std::sqrt(S(2) * r.final_cost / S(sh.residual_count + sk.residual_count));
   } else {
-    const LinearNormal<S> hip = accumulate_relative_linear(frames, Joint::kHip);
-    const LinearNormal<S> knee = accumulate_relative_linear(frames, Joint::kKnee);
+    const RelativeLinearNormals<S> normals = accumulate_relative_linear(frames);
+    const LinearNormal<S>& hip = normals.hip;
+    const LinearNormal<S>& knee = normals.knee;
     const VecN<S, 6> xh = detail::solve_psd<S, 6>(hip.mtm, hip.mtb);
     const VecN<S, 6> knee_c = hinge_dir.template tail<6>().normalized();
     const VecN<S, 6> xk =

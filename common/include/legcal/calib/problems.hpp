@@ -121,42 +121,80 @@ struct LinearNormal {
   std::uint32_t rows = 0;
 };
 
-/// Hip: x = [l_mA; l_mB]. Knee: x = [l_nB; l_nC] (note: B first, matching LeverArms order).
 template <typename S>
-[[nodiscard]] LinearNormal<S> accumulate_relative_linear(Span<const KinFrame<S>> frames, Joint joint) noexcept {
-  LinearNormal<S> total;
-  LinearNormal<S> chunk;
-  int in_chunk = 0;
-  for (const KinFrame<S>& f : frames) {
-    Eigen::Matrix<S, 3, 6> m;
-    Vec3<S> b;
-    if (joint == Joint::kHip) {
-      const Mat3<S> r_ab = kin::relative_rotation(f[ImuId::kA].q_gs, f[ImuId::kB].q_gs);
-      m.template leftCols<3>() = -kin::k_matrix(f[ImuId::kA]);
-      m.template rightCols<3>() = r_ab * kin::k_matrix(f[ImuId::kB]);
-      b = models::relative_rhs(f[ImuId::kA], f[ImuId::kB], r_ab);
-    } else {
-      const Mat3<S> r_cb = kin::relative_rotation(f[ImuId::kC].q_gs, f[ImuId::kB].q_gs);
-      m.template leftCols<3>() = r_cb * kin::k_matrix(f[ImuId::kB]);
-      m.template rightCols<3>() = -kin::k_matrix(f[ImuId::kC]);
-      b = models::relative_rhs(f[ImuId::kC], f[ImuId::kB], r_cb);
-    }
-    chunk.mtm.template selfadjointView<Eigen::Upper>().rankUpdate(m.transpose());
-    chunk.mtb.noalias() += m.transpose() * b;
-    chunk.rows += 3;
-    if (++in_chunk == 64) {  // chunked sums keep float accurate over long windows
-      total.mtm += chunk.mtm;
-      total.mtb += chunk.mtb;
-      total.rows += chunk.rows;
-      chunk = LinearNormal<S>();
-      in_chunk = 0;
-    }
-  }
+struct RelativeLinearNormals {
+  LinearNormal<S> hip;   ///< over x = [l_mA; l_mB]
+  LinearNormal<S> knee;  ///< over x = [l_nB; l_nC] (B first, matching LeverArms order)
+};
+
+namespace detail {
+
+template <typename S>
+void fold(LinearNormal<S>& total, LinearNormal<S>& chunk) noexcept {
   total.mtm += chunk.mtm;
   total.mtb += chunk.mtb;
   total.rows += chunk.rows;
-  total.mtm.template triangularView<Eigen::StrictlyLower>() = total.mtm.transpose();
+  chunk = LinearNormal<S>();
+}
+
+// Adds one joint's rows M = [-K_p, P] (P = R_pd K_d, in the proximal frame), b, to the normal equations, by 3x3
+// blocks: (R K)^T (R K) = K^T K needs no rotation, which the caller shares between hip and knee.
+template <typename S>
+void add_joint_rows(LinearNormal<S>& ln, const Mat3<S>& kp, const Mat3<S>& p, const Mat3<S>& kd_t_kd,
+                    const Vec3<S>& b, bool proximal_first) noexcept {
+  const int ip = proximal_first ? 0 : 3;  // block index of the proximal (-K_p) parameters
+  const int id = 3 - ip;
+  ln.mtm.template block<3, 3>(ip, ip).noalias() += kp.transpose() * kp;
+  ln.mtm.template block<3, 3>(id, id) += kd_t_kd;
+  // Only the upper triangle is accumulated (mirrored at the end): the cross block sits at rows 0..2, cols 3..5.
+  if (proximal_first) {
+    ln.mtm.template block<3, 3>(0, 3).noalias() -= kp.transpose() * p;
+  } else {
+    ln.mtm.template block<3, 3>(0, 3).noalias() -= p.transpose() * kp;
+  }
+  ln.mtb.template segment<3>(ip).noalias() -= kp.transpose() * b;
+  ln.mtb.template segment<3>(id).noalias() += p.transpose() * b;
+  ln.rows += 3;
+}
+
+}  // namespace detail
+
+/// Closed-form least squares of (13), both joints in one pass over the window: M^T M and M^T b per joint.
+template <typename S>
+[[nodiscard]] RelativeLinearNormals<S> accumulate_relative_linear(Span<const KinFrame<S>> frames) noexcept {
+  RelativeLinearNormals<S> total;
+  RelativeLinearNormals<S> chunk;
+  int in_chunk = 0;
+  for (const KinFrame<S>& f : frames) {
+    const Mat3<S> r_ab = kin::relative_rotation(f[ImuId::kA].q_gs, f[ImuId::kB].q_gs);
+    const Mat3<S> r_cb = kin::relative_rotation(f[ImuId::kC].q_gs, f[ImuId::kB].q_gs);
+    const Mat3<S> k_a = kin::k_matrix(f[ImuId::kA]);
+    const Mat3<S> k_b = kin::k_matrix(f[ImuId::kB]);
+    const Mat3<S> k_c = kin::k_matrix(f[ImuId::kC]);
+    const Mat3<S> kb_t_kb = k_b.transpose() * k_b;
+    // Hip, x = [l_mA; l_mB]: the proximal (A) block comes first. Knee, x = [l_nB; l_nC]: C is proximal in (13b).
+    detail::add_joint_rows<S>(chunk.hip, k_a, r_ab * k_b, kb_t_kb,
+                              models::relative_rhs(f[ImuId::kA], f[ImuId::kB], r_ab), true);
+    detail::add_joint_rows<S>(chunk.knee, k_c, r_cb * k_b, kb_t_kb,
+                              models::relative_rhs(f[ImuId::kC], f[ImuId::kB], r_cb), false);
+    if (++in_chunk == 64) {  // chunked sums keep float accurate over long windows
+      detail::fold(total.hip, chunk.hip);
+      detail::fold(total.knee, chunk.knee);
+      in_chunk = 0;
+    }
+  }
+  detail::fold(total.hip, chunk.hip);
+  detail::fold(total.knee, chunk.knee);
+  total.hip.mtm.template triangularView<Eigen::StrictlyLower>() = total.hip.mtm.transpose();
+  total.knee.mtm.template triangularView<Eigen::StrictlyLower>() = total.knee.mtm.transpose();
   return total;
+}
+
+/// One joint only (a second pass per joint; prefer the two-joint form).
+template <typename S>
+[[nodiscard]] LinearNormal<S> accumulate_relative_linear(Span<const KinFrame<S>> frames, Joint joint) noexcept {
+  const RelativeLinearNormals<S> both = accumulate_relative_linear(frames);
+  return joint == Joint::kHip ? both.hip : both.knee;
 }
 
 /// Model (13) is linear, so its cost over the whole window is a quadratic form in x: 1/2 |M x - b|^2 =
