@@ -253,8 +253,8 @@ TEST(Calibration, HipFlexionAxisComesFromTheIsolationPhase) {
   EXPECT_TRUE(r->result.hip_axis_estimated);
   EXPECT_TRUE(r->result.hip_axis_from_isolation);
   const double cos_angle = r->result.hip_axis_b.dot(v(out.truth.hip_axis_B));
-  EXPECT_GT(std::abs(cos_angle), std::cos(2.0 * M_PI / 180.0)) << "angle "
-                                                                << std::acos(std::abs(cos_angle)) * 180 / M_PI;
+  EXPECT_GT(std::abs(cos_angle), std::cos(2.0 * M_PI / 180.0))
+      << "angle " << std::acos(std::abs(cos_angle)) * 180 / M_PI;
   // Its sign follows the knee axis, so the axes' plane normal is well defined.
   EXPECT_GT(r->result.hip_axis_b.dot(r->result.knee_axis_b), 0.0);
 }

@@ -84,9 +84,8 @@ TEST(CompressedRelativeProblem, SameCostAsStreamingUpToAConstantAndSameGradient)
   cfg.weight_15a = 300.0;
   cfg.weight_15b = 7.0;
   const calib::RelativeProblem<double> streamed(span, cfg);
-  const calib::CompressedRelativeProblem<double> compressed(
-      calib::accumulate_relative_linear(span, Joint::kHip), calib::accumulate_relative_linear(span, Joint::kKnee),
-      cfg);
+  const calib::CompressedRelativeProblem<double> compressed(calib::accumulate_relative_linear(span, Joint::kHip),
+                                                            calib::accumulate_relative_linear(span, Joint::kKnee), cfg);
   auto cost_and_grad = [](const auto& problem, const VecN<double, 12>& x) {
     solver::NormalEquations<double, 12> ne;
     ne.reset(true, solver::Loss::kTrivial, 1.0);

@@ -60,7 +60,9 @@ constexpr int kSummaryRepetitions = 9;
 constexpr double kTargetRatio = 20.0;
 constexpr double kTargetLegcal_ms = 2.0;
 
-Vec3<double> to_vec(const std::array<double, 3>& a) { return Vec3<double>(a[0], a[1], a[2]); }
+Vec3<double> to_vec(const std::array<double, 3>& a) {
+  return Vec3<double>(a[0], a[1], a[2]);
+}
 
 /// Everything both solvers see. Built once, before any timing.
 struct BenchData {
@@ -188,8 +190,7 @@ legcal::solver::Summary<S> solve_streamed(const std::vector<KinFrame<S>>& frames
   legcal::solver::Options<S> options;
   options.max_iterations = kMaxIterations;
   legcal::solver::LevenbergMarquardt<S, 12> lm(options);
-  return lm.solve(legcal::calib::RelativeProblem<S>(Span<const KinFrame<S>>(frames.data(), frames.size()), config),
-                  x);
+  return lm.solve(legcal::calib::RelativeProblem<S>(Span<const KinFrame<S>>(frames.data(), frames.size()), config), x);
 }
 
 // ---------------------------------------------------------------------------------------------------------------
@@ -284,8 +285,8 @@ void build_ceres_problem(const BenchData& d, double* x, ceres::Problem& problem)
   for (const KinFrame<double>& f : d.frames) {
     problem.AddResidualBlock(new ceres::AutoDiffCostFunction<SampleCost, 6, 12>(new SampleCost(f)), nullptr, x);
   }
-  problem.AddResidualBlock(new ceres::AutoDiffCostFunction<CouplingCost, 4, 12>(new CouplingCost(
-                               d.config.n_p1, d.config.weight_15a, d.config.weight_15b)),
+  problem.AddResidualBlock(new ceres::AutoDiffCostFunction<CouplingCost, 4, 12>(
+                               new CouplingCost(d.config.n_p1, d.config.weight_15a, d.config.weight_15b)),
                            nullptr, x);
   if (d.config.hinge_prior_weight > 0.0) {
     problem.AddResidualBlock(new ceres::AutoDiffCostFunction<HingePriorCost, 1, 12>(new HingePriorCost(
@@ -318,7 +319,9 @@ ceres::Solver::Options ceres_options() {
   return o;
 }
 
-int ceres_iterations(const ceres::Solver::Summary& s) { return s.num_successful_steps + s.num_unsuccessful_steps; }
+int ceres_iterations(const ceres::Solver::Summary& s) {
+  return s.num_successful_steps + s.num_unsuccessful_steps;
+}
 
 // ---------------------------------------------------------------------------------------------------------------
 // Agreement check and benchmarks
@@ -342,8 +345,8 @@ bool check_agreement(const BenchData& d) {
   // Hinge-projected error against the truth: a sanity check that the problem is the realistic one intended.
   auto projected = [&](const Params& x) {
     Params p = x;
-    const auto hc = legcal::models::hinge_closest_point<double>(x.segment<3>(6), x.segment<3>(9),
-                                                                d.config.knee_axis_b, d.config.knee_axis_c);
+    const auto hc = legcal::models::hinge_closest_point<double>(x.segment<3>(6), x.segment<3>(9), d.config.knee_axis_b,
+                                                                d.config.knee_axis_c);
     p.segment<3>(6) = hc.l_nb_m;
     p.segment<3>(9) = hc.l_nc_m;
     return p;
@@ -352,13 +355,14 @@ bool check_agreement(const BenchData& d) {
   const double diff_projected_m = (projected(x_legcal) - projected(x_ceres)).cwiseAbs().maxCoeff();
   const double diff_float_m = (x_float.cast<double>() - x_legcal).cwiseAbs().maxCoeff();
 
-  std::printf("problem: %zu frames (type %d, %.0f s at %.0f Hz, consumer MEMS noise, Savitzky-Golay), "
-              "%u scalar residuals, 12 parameters\n",
-              d.frames.size(), kMotionType, kDuration_s, kRate_hz, s_legcal.residual_count);
+  std::printf(
+      "problem: %zu frames (type %d, %.0f s at %.0f Hz, consumer MEMS noise, Savitzky-Golay), "
+      "%u scalar residuals, 12 parameters\n",
+      d.frames.size(), kMotionType, kDuration_s, kRate_hz, s_legcal.residual_count);
   std::printf("weights: sigma_a %.4g m/s^2, w15a %.4g, w15b %.4g, hinge prior %.4g; start = truth +-%.0f cm\n",
               d.sigma_a_mps2, d.config.weight_15a, d.config.weight_15b, d.config.hinge_prior_weight,
               kStartOffset_m * 100.0);
-  std::printf("legcal double: %-18s iterations %3d  initial cost %.12g  final cost %.12g\n",
+  std::printf("legcal double: %-18s iterations %3d  initial cost %.12g  final cost %.12g (without the data constant)\n",
               legcal::solver::to_string(s_legcal.status), s_legcal.iterations, s_legcal.initial_cost,
               s_legcal.final_cost);
   std::printf("legcal float:  %-18s iterations %3d  initial cost %.12g  final cost %.12g\n",
@@ -368,13 +372,14 @@ bool check_agreement(const BenchData& d) {
               legcal::solver::to_string(s_streamed.status), s_streamed.iterations, s_streamed.initial_cost,
               s_streamed.final_cost);
   std::printf("ceres:         %-18s iterations %3d  initial cost %.12g  final cost %.12g\n",
-              ceres::TerminationTypeToString(s_ceres.termination_type), ceres_iterations(s_ceres),
-              s_ceres.initial_cost, s_ceres.final_cost);
-  std::printf("ceres time split: preprocessor %.2f ms, residual+jacobian evaluation %.2f ms, linear solver %.2f ms, "
-              "total %.2f ms\n",
-              s_ceres.preprocessor_time_in_seconds * 1e3,
-              (s_ceres.residual_evaluation_time_in_seconds + s_ceres.jacobian_evaluation_time_in_seconds) * 1e3,
-              s_ceres.linear_solver_time_in_seconds * 1e3, s_ceres.total_time_in_seconds * 1e3);
+              ceres::TerminationTypeToString(s_ceres.termination_type), ceres_iterations(s_ceres), s_ceres.initial_cost,
+              s_ceres.final_cost);
+  std::printf(
+      "ceres time split: preprocessor %.2f ms, residual+jacobian evaluation %.2f ms, linear solver %.2f ms, "
+      "total %.2f ms\n",
+      s_ceres.preprocessor_time_in_seconds * 1e3,
+      (s_ceres.residual_evaluation_time_in_seconds + s_ceres.jacobian_evaluation_time_in_seconds) * 1e3,
+      s_ceres.linear_solver_time_in_seconds * 1e3, s_ceres.total_time_in_seconds * 1e3);
   std::printf("max |x_legcal - x_ceres| = %.3g m (hinge-projected %.3g m), tolerance %.0e m\n", diff_m,
               diff_projected_m, kAgreementTolerance_m);
   std::printf("max |x_float - x_double| = %.3g m (informational)\n", diff_float_m);
@@ -383,8 +388,8 @@ bool check_agreement(const BenchData& d) {
   std::printf("max |x - truth| after hinge projection: legcal %.3g m, ceres %.3g m\n",
               (projected(x_legcal) - d.truth).cwiseAbs().maxCoeff(),
               (projected(x_ceres) - d.truth).cwiseAbs().maxCoeff());
-  const bool ok = s_legcal.ok() && s_ceres.IsSolutionUsable() && diff_m <= kAgreementTolerance_m &&
-                  s_streamed.ok() && diff_streamed_m <= kAgreementTolerance_m;
+  const bool ok = s_legcal.ok() && s_ceres.IsSolutionUsable() && diff_m <= kAgreementTolerance_m && s_streamed.ok() &&
+                  diff_streamed_m <= kAgreementTolerance_m;
   if (!ok) {
     std::fprintf(stderr, "legcal_solver_bench: the solvers disagree or did not converge\n%s\n",
                  s_ceres.FullReport().c_str());
@@ -524,8 +529,8 @@ void print_summary(const BenchData& d) {
   const double ratio = ceres_t.cpu_ms / legcal_t.cpu_ms;
   std::printf("\n(median of %d solves each, thread CPU time; ceres: Solve() only, problem built before)\n",
               kSummaryRepetitions);
-  std::printf("wall clock: ceres %.3f ms, legcal %.3f ms, legcal streamed %.3f ms\n", ceres_t.wall_ms,
-              legcal_t.wall_ms, streamed_t.wall_ms);
+  std::printf("wall clock: ceres %.3f ms, legcal %.3f ms, legcal streamed %.3f ms\n", ceres_t.wall_ms, legcal_t.wall_ms,
+              streamed_t.wall_ms);
   std::printf("legcal streamed (window read on every iteration): %.3f ms, ratio %.1f\n", streamed_t.cpu_ms,
               ceres_t.cpu_ms / streamed_t.cpu_ms);
   std::printf("targets: ratio >= %.0f %s, legcal < %.0f ms %s\n", kTargetRatio,

@@ -9,7 +9,9 @@ namespace {
 
 constexpr std::uint32_t kPow10[] = {1U, 10U, 100U, 1000U, 10000U, 100000U, 1000000U, 10000000U};
 
-int clamp_decimals(int d) noexcept { return d < 0 ? 0 : (d > 7 ? 7 : d); }
+int clamp_decimals(int d) noexcept {
+  return d < 0 ? 0 : (d > 7 ? 7 : d);
+}
 
 }  // namespace
 

@@ -82,10 +82,28 @@ void test_lm_exponential() {
     const legcal::solver::Summary<float> sum = lm.solve(problem, x);
     const float err = (x - truth).cwiseAbs().maxCoeff();
     const bool ok = sum.ok() && err < 1e-4F;
-    Line().str("  lm exp fit from (").fixed(s.a, 2).str(", ").fixed(s.b, 2).str(", ").fixed(s.c, 2)
-        .str("): ").str(legcal::solver::to_string(sum.status)).str(" after ").i32(sum.iterations)
-        .str(" iterations, cost ").sci(sum.initial_cost, 3).str(" -> ").sci(sum.final_cost, 3)
-        .str(", x = (").fixed(x(0), 6).str(", ").fixed(x(1), 6).str(", ").fixed(x(2), 6).str("), max err ")
+    Line()
+        .str("  lm exp fit from (")
+        .fixed(s.a, 2)
+        .str(", ")
+        .fixed(s.b, 2)
+        .str(", ")
+        .fixed(s.c, 2)
+        .str("): ")
+        .str(legcal::solver::to_string(sum.status))
+        .str(" after ")
+        .i32(sum.iterations)
+        .str(" iterations, cost ")
+        .sci(sum.initial_cost, 3)
+        .str(" -> ")
+        .sci(sum.final_cost, 3)
+        .str(", x = (")
+        .fixed(x(0), 6)
+        .str(", ")
+        .fixed(x(1), 6)
+        .str(", ")
+        .fixed(x(2), 6)
+        .str("), max err ")
         .sci(err, 2);
     report(ok, "lm: exponential fit y = a exp(b t) + c, 200 points, converged within 1e-4 of the truth");
   }
@@ -153,12 +171,19 @@ void test_savitzky_golay() {
         Vec3<float> sb;
         Vec3<float> db;
         sg->apply(get, i - m, &sb, &db);
-        worst_stream = std::fmax(worst_stream, std::fmax((s - sb).cwiseAbs().maxCoeff(), (d - db).cwiseAbs().maxCoeff()));
+        worst_stream =
+            std::fmax(worst_stream, std::fmax((s - sb).cwiseAbs().maxCoeff(), (d - db).cwiseAbs().maxCoeff()));
       }
     }
     ok = ok && worst_stream <= 1e-3F;
-    Line().str("  savitzky-golay m=").i32(m).str(" order 3: worst error ").fixed(worst_value, 2)
-        .str(" (value) and ").fixed(worst_slope, 2).str(" (derivative) ulps of the kernel sum, streaming vs batch ")
+    Line()
+        .str("  savitzky-golay m=")
+        .i32(m)
+        .str(" order 3: worst error ")
+        .fixed(worst_value, 2)
+        .str(" (value) and ")
+        .fixed(worst_slope, 2)
+        .str(" (derivative) ulps of the kernel sum, streaming vs batch ")
         .sci(worst_stream, 2);
     report(ok, "savitzky-golay: exact on a cubic (value and derivative), streaming == batch");
   }
@@ -191,8 +216,15 @@ void test_pipeline() {
     report(false, "pipeline: embedded window is malformed");
     return;
   }
-  Line().str("  window: ").u32(w.frames).str(" frames at ").fixed(w.rate_hz, 3).str(" Hz, orientation ")
-      .str(w.has_orientation ? "yes" : "no").str(", ").u32(static_cast<std::uint32_t>(sizeof(KinFrame<float>)))
+  Line()
+      .str("  window: ")
+      .u32(w.frames)
+      .str(" frames at ")
+      .fixed(w.rate_hz, 3)
+      .str(" Hz, orientation ")
+      .str(w.has_orientation ? "yes" : "no")
+      .str(", ")
+      .u32(static_cast<std::uint32_t>(sizeof(KinFrame<float>)))
       .str(" bytes per KinFrame<float>");
   // The five-point difference is exact to O(h^4) on the simulator's smooth motion: these recover the truth far
   // below 1 mm. The default Savitzky-Golay smoothing has a known bias at 50 Hz (0.94 mm worst in double on the
@@ -200,10 +232,10 @@ void test_pipeline() {
   const PipelineCase cases[] = {
       {"auto, five-point", legcal::calib::Method::kAuto, legcal::calib::Differentiator::kFivePoint, false, 1.0F,
        "pipeline: auto (closed form + robust LM), five-point: status ok, every lever arm within 1 mm"},
-      {"coupled, five-point", legcal::calib::Method::kCoupled, legcal::calib::Differentiator::kFivePoint, false,
-       1.0F, "pipeline: coupled (LM with the paper's coupling), five-point: status ok, every lever arm within 1 mm"},
-      {"seel-corrected, five-point", legcal::calib::Method::kSeelCorrected,
-       legcal::calib::Differentiator::kFivePoint, false, 1.0F,
+      {"coupled, five-point", legcal::calib::Method::kCoupled, legcal::calib::Differentiator::kFivePoint, false, 1.0F,
+       "pipeline: coupled (LM with the paper's coupling), five-point: status ok, every lever arm within 1 mm"},
+      {"seel-corrected, five-point", legcal::calib::Method::kSeelCorrected, legcal::calib::Differentiator::kFivePoint,
+       false, 1.0F,
        "pipeline: seel-corrected (no orientation used), five-point: status ok, every lever arm within 1 mm"},
       {"default options (auto, savitzky-golay 0.15 s + smoothing)", legcal::calib::Method::kAuto,
        legcal::calib::Differentiator::kSavitzkyGolay, true, 1.5F,
@@ -222,14 +254,25 @@ void test_pipeline() {
     }
     legcal::calib::CalibOptions<float> co;
     co.method = pc.method;
-    const legcal::calib::CalibResult<float> r = legcal::calib::calibrate<float>(
-        Span<const KinFrame<float>>(g_pre, *count), w.rate_hz, w.has_orientation, co);
+    const legcal::calib::CalibResult<float> r =
+        legcal::calib::calibrate<float>(Span<const KinFrame<float>>(g_pre, *count), w.rate_hz, w.has_orientation, co);
     const Vec3<float> est[4] = {r.lever.l_ma_m, r.lever.l_mb_m, r.lever.l_nb_m, r.lever.l_nc_m};
     const Vec3<float> tru[4] = {w.truth.l_ma_m, w.truth.l_mb_m, w.truth.l_nb_m, w.truth.l_nc_m};
     const char* names[4] = {"l_mA", "l_mB", "l_nB", "l_nC"};
-    Line().str("  ").str(pc.name).str(": ").u32(static_cast<std::uint32_t>(*count)).str(" frames, status ")
-        .str(legcal::calib::to_string(r.status)).str(", solver ").str(legcal::solver::to_string(r.solver_status))
-        .str(", ").i32(r.iterations).str(" iterations, residual rms ").sci(r.residual_rms, 3).str(" m/s^2");
+    Line()
+        .str("  ")
+        .str(pc.name)
+        .str(": ")
+        .u32(static_cast<std::uint32_t>(*count))
+        .str(" frames, status ")
+        .str(legcal::calib::to_string(r.status))
+        .str(", solver ")
+        .str(legcal::solver::to_string(r.solver_status))
+        .str(", ")
+        .i32(r.iterations)
+        .str(" iterations, residual rms ")
+        .sci(r.residual_rms, 3)
+        .str(" m/s^2");
     float worst_mm = 0.0F;
     for (int k = 0; k < 4; ++k) {
       const float e_mm = 1000.0F * (est[k] - tru[k]).norm();
@@ -243,8 +286,14 @@ void test_pipeline() {
     }
     const float axis_b_deg =
         std::acos(std::fmin(1.0F, std::fabs(r.knee_axis_b.dot(w.knee_axis_b.normalized())))) * 57.29578F;
-    Line().str("    knee axis (B) error ").fixed(axis_b_deg, 4).str(" deg, hinge fraction ")
-        .fixed(r.knee_hinge_fraction, 4).str(", worst lever-arm error ").fixed(worst_mm, 4).str(" mm");
+    Line()
+        .str("    knee axis (B) error ")
+        .fixed(axis_b_deg, 4)
+        .str(" deg, hinge fraction ")
+        .fixed(r.knee_hinge_fraction, 4)
+        .str(", worst lever-arm error ")
+        .fixed(worst_mm, 4)
+        .str(" mm");
     report(r.ok() && worst_mm < pc.tolerance_mm, pc.check);
   }
 }
@@ -256,8 +305,12 @@ int main() {
   test_lm_exponential();
   test_savitzky_golay();
   test_pipeline();
-  Line().str("legcal-target: stack high-water ").u32(static_cast<std::uint32_t>(legcal::target::stack_high_water_bytes()))
-      .str(" of ").u32(static_cast<std::uint32_t>(legcal::target::stack_size_bytes())).str(" bytes");
+  Line()
+      .str("legcal-target: stack high-water ")
+      .u32(static_cast<std::uint32_t>(legcal::target::stack_high_water_bytes()))
+      .str(" of ")
+      .u32(static_cast<std::uint32_t>(legcal::target::stack_size_bytes()))
+      .str(" bytes");
   Line().str("legcal-target: ").u32(g_passed).str(" passed, ").u32(g_failed).str(" failed");
   return g_failed == 0 && g_passed > 0 ? 0 : 1;
 }

@@ -17,7 +17,9 @@ std::uint32_t call(std::uint32_t op, const void* arg) noexcept {
 
 }  // namespace
 
-void semihost_write0(const char* s) noexcept { call(kSysWrite0, s); }
+void semihost_write0(const char* s) noexcept {
+  call(kSysWrite0, s);
+}
 
 void semihost_exit(std::uint32_t status) noexcept {
   const std::uint32_t block[2] = {kAdpStoppedApplicationExit, status};

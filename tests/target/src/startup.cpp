@@ -1,12 +1,13 @@
 // Reset and fault handling for the Cortex-M4F test image: vector table, FPU on, .data copy, .bss zero, static
 // constructors, stack painting (for the high-water mark), then main(); faults report over semihosting and exit 1.
 // Also the few C runtime hooks the image may reach without libstdc++ / newlib stdio.
+#include "startup.hpp"
+
 #include <cstddef>
 #include <cstdint>
 
 #include "console.hpp"
 #include "semihost.hpp"
-#include "startup.hpp"
 
 extern "C" {
 // Linker script symbols.
@@ -34,7 +35,9 @@ namespace {
 
 constexpr std::uint32_t kStackPaint = 0xC0FFEE11U;
 
-volatile std::uint32_t& reg(std::uintptr_t addr) noexcept { return *reinterpret_cast<volatile std::uint32_t*>(addr); }
+volatile std::uint32_t& reg(std::uintptr_t addr) noexcept {
+  return *reinterpret_cast<volatile std::uint32_t*>(addr);
+}
 
 constexpr std::uintptr_t kCpacr = 0xE000ED88U;
 constexpr std::uintptr_t kCfsr = 0xE000ED28U;
@@ -43,10 +46,24 @@ constexpr std::uintptr_t kMmfar = 0xE000ED34U;
 constexpr std::uintptr_t kBfar = 0xE000ED38U;
 
 [[noreturn]] void report_fault(const char* what, const std::uint32_t* frame) noexcept {
-  legcal::target::Line().str("legcal-target: FAULT ").str(what).str(" CFSR=").hex(reg(kCfsr)).str(" HFSR=")
-      .hex(reg(kHfsr)).str(" MMFAR=").hex(reg(kMmfar)).str(" BFAR=").hex(reg(kBfar));
+  legcal::target::Line()
+      .str("legcal-target: FAULT ")
+      .str(what)
+      .str(" CFSR=")
+      .hex(reg(kCfsr))
+      .str(" HFSR=")
+      .hex(reg(kHfsr))
+      .str(" MMFAR=")
+      .hex(reg(kMmfar))
+      .str(" BFAR=")
+      .hex(reg(kBfar));
   if (frame != nullptr) {
-    legcal::target::Line().str("legcal-target: stacked PC=").hex(frame[6]).str(" LR=").hex(frame[5]).str(" xPSR=")
+    legcal::target::Line()
+        .str("legcal-target: stacked PC=")
+        .hex(frame[6])
+        .str(" LR=")
+        .hex(frame[5])
+        .str(" xPSR=")
         .hex(frame[7]);
   }
   legcal::target::Line().str("legcal-target: 0 passed, 1 failed");
@@ -58,7 +75,9 @@ constexpr std::uintptr_t kBfar = 0xE000ED38U;
 extern "C" {
 
 // Called from the naked fault entry with the exception stack frame (r0-r3, r12, lr, pc, xpsr).
-[[noreturn]] void legcal_fault_report(const std::uint32_t* frame) { report_fault("HardFault", frame); }
+[[noreturn]] void legcal_fault_report(const std::uint32_t* frame) {
+  report_fault("HardFault", frame);
+}
 
 __attribute__((naked)) void HardFault_Handler() {
   __asm__ volatile(
@@ -69,7 +88,9 @@ __attribute__((naked)) void HardFault_Handler() {
       "b legcal_fault_report\n");
 }
 
-void Default_Handler() { report_fault("unexpected exception", nullptr); }
+void Default_Handler() {
+  report_fault("unexpected exception", nullptr);
+}
 
 // C++ may not call main(): the reset entry is three branches in assembly.
 __attribute__((naked)) void Reset_Handler() {
@@ -105,12 +126,19 @@ void legcal_runtime_init() {
   }
 }
 
-void legcal_main_returned(int rc) { legcal::target::semihost_exit(rc == 0 ? 0U : 1U); }
+void legcal_main_returned(int rc) {
+  legcal::target::semihost_exit(rc == 0 ? 0U : 1U);
+}
 
 // newlib's assert() (Eigen's eigen_assert in builds without NDEBUG) would print through fiprintf: report here.
 [[noreturn]] void __assert_func(const char* file, int line, const char* func, const char* expr) {
   legcal::target::Line().str("legcal-target: assertion failed: ").str(expr != nullptr ? expr : "?");
-  legcal::target::Line().str("legcal-target:   at ").str(file != nullptr ? file : "?").str(":").i32(line).str(" in ")
+  legcal::target::Line()
+      .str("legcal-target:   at ")
+      .str(file != nullptr ? file : "?")
+      .str(":")
+      .i32(line)
+      .str(" in ")
       .str(func != nullptr ? func : "?");
   legcal::target::Line().str("legcal-target: 0 passed, 1 failed");
   legcal::target::semihost_exit(1);
@@ -131,15 +159,25 @@ extern const char legcal_heap_trap_marker = 1;
 [[noreturn]] static void heap_trap(const char* what, std::size_t bytes) {
   // Referencing the marker keeps it in the link exactly when a trap is linked (the post-build check looks for it).
   (void)*static_cast<const volatile char*>(&legcal_heap_trap_marker);
-  legcal::target::Line().str("legcal-target: heap use: ").str(what).str("(").u32(static_cast<std::uint32_t>(bytes))
+  legcal::target::Line()
+      .str("legcal-target: heap use: ")
+      .str(what)
+      .str("(")
+      .u32(static_cast<std::uint32_t>(bytes))
       .str(")");
   legcal::target::Line().str("legcal-target: 0 passed, 1 failed");
   legcal::target::semihost_exit(1);
 }
 
-void* malloc(std::size_t bytes) { heap_trap("malloc", bytes); }
-void* calloc(std::size_t count, std::size_t bytes) { heap_trap("calloc", count * bytes); }
-void* realloc(void* /*p*/, std::size_t bytes) { heap_trap("realloc", bytes); }
+void* malloc(std::size_t bytes) {
+  heap_trap("malloc", bytes);
+}
+void* calloc(std::size_t count, std::size_t bytes) {
+  heap_trap("calloc", count * bytes);
+}
+void* realloc(void* /*p*/, std::size_t bytes) {
+  heap_trap("realloc", bytes);
+}
 void free(void* p) {
   if (p != nullptr) {  // free(nullptr) is a no-op (Eigen's handmade_aligned_free passes it on)
     heap_trap("free", 0U);
@@ -163,18 +201,47 @@ __attribute__((section(".isr_vector"), used)) const Vector g_vectors[16 + 32] = 
     HardFault_Handler,  // MemManage
     HardFault_Handler,  // BusFault
     HardFault_Handler,  // UsageFault
-    nullptr, nullptr, nullptr, nullptr,
-    Default_Handler,    // SVCall
-    Default_Handler,    // DebugMon
     nullptr,
-    Default_Handler,    // PendSV
-    Default_Handler,    // SysTick
-    Default_Handler, Default_Handler, Default_Handler, Default_Handler, Default_Handler, Default_Handler,
-    Default_Handler, Default_Handler, Default_Handler, Default_Handler, Default_Handler, Default_Handler,
-    Default_Handler, Default_Handler, Default_Handler, Default_Handler, Default_Handler, Default_Handler,
-    Default_Handler, Default_Handler, Default_Handler, Default_Handler, Default_Handler, Default_Handler,
-    Default_Handler, Default_Handler, Default_Handler, Default_Handler, Default_Handler, Default_Handler,
-    Default_Handler, Default_Handler,
+    nullptr,
+    nullptr,
+    nullptr,
+    Default_Handler,  // SVCall
+    Default_Handler,  // DebugMon
+    nullptr,
+    Default_Handler,  // PendSV
+    Default_Handler,  // SysTick
+    Default_Handler,
+    Default_Handler,
+    Default_Handler,
+    Default_Handler,
+    Default_Handler,
+    Default_Handler,
+    Default_Handler,
+    Default_Handler,
+    Default_Handler,
+    Default_Handler,
+    Default_Handler,
+    Default_Handler,
+    Default_Handler,
+    Default_Handler,
+    Default_Handler,
+    Default_Handler,
+    Default_Handler,
+    Default_Handler,
+    Default_Handler,
+    Default_Handler,
+    Default_Handler,
+    Default_Handler,
+    Default_Handler,
+    Default_Handler,
+    Default_Handler,
+    Default_Handler,
+    Default_Handler,
+    Default_Handler,
+    Default_Handler,
+    Default_Handler,
+    Default_Handler,
+    Default_Handler,
 };
 
 }  // extern "C"

@@ -140,8 +140,8 @@ void fold(LinearNormal<S>& total, LinearNormal<S>& chunk) noexcept {
 // Adds one joint's rows M = [-K_p, P] (P = R_pd K_d, in the proximal frame), b, to the normal equations, by 3x3
 // blocks: (R K)^T (R K) = K^T K needs no rotation, which the caller shares between hip and knee.
 template <typename S>
-void add_joint_rows(LinearNormal<S>& ln, const Mat3<S>& kp, const Mat3<S>& p, const Mat3<S>& kd_t_kd,
-                    const Vec3<S>& b, bool proximal_first) noexcept {
+void add_joint_rows(LinearNormal<S>& ln, const Mat3<S>& kp, const Mat3<S>& p, const Mat3<S>& kd_t_kd, const Vec3<S>& b,
+                    bool proximal_first) noexcept {
   const int ip = proximal_first ? 0 : 3;  // block index of the proximal (-K_p) parameters
   const int id = 3 - ip;
   ln.mtm.template block<3, 3>(ip, ip).noalias() += kp.transpose() * kp;
