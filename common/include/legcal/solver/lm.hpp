@@ -153,13 +153,7 @@ class NormalEquations {
 
   /// Folds the open chunk into the totals; call before reading.
   void finish() noexcept {
-    jtj_ += chunk_jtj_;
-    jtr_ += chunk_jtr_;
-    cost_ += chunk_cost_;
-    chunk_jtj_.setZero();
-    chunk_jtr_.setZero();
-    chunk_cost_ = S(0);
-    in_chunk_ = 0;
+    fold_chunk();
     // Only the upper triangle was accumulated.
     jtj_.template triangularView<Eigen::StrictlyLower>() = jtj_.transpose();
   }
@@ -196,14 +190,18 @@ class NormalEquations {
       chunk_jtr_ += w * jtr;
     }
     if (++in_chunk_ == kChunk) {
-      jtj_ += chunk_jtj_;
-      jtr_ += chunk_jtr_;
-      cost_ += chunk_cost_;
-      chunk_jtj_.setZero();
-      chunk_jtr_.setZero();
-      chunk_cost_ = S(0);
-      in_chunk_ = 0;
+      fold_chunk();
     }
+  }
+
+  void fold_chunk() noexcept {
+    jtj_ += chunk_jtj_;
+    jtr_ += chunk_jtr_;
+    cost_ += chunk_cost_;
+    chunk_jtj_.setZero();
+    chunk_jtr_.setZero();
+    chunk_cost_ = S(0);
+    in_chunk_ = 0;
   }
 
   Hessian jtj_;
