@@ -280,13 +280,21 @@ void write_csv(const Recording& rec, std::ostream& out) {
         continue;
       }
       const ImuRow& r = rec.rows[i][s];
-      for (const double v : r.acc_mps2) put(v);
-      for (const double v : r.gyr_rad_s) put(v);
+      for (const double v : r.acc_mps2) {
+        put(v);
+      }
+      for (const double v : r.gyr_rad_s) {
+        put(v);
+      }
       if (rec.has_mag[s]) {
-        for (const double v : r.mag_ut) put(v);
+        for (const double v : r.mag_ut) {
+          put(v);
+        }
       }
       if (rec.has_quat[s]) {
-        for (const double v : r.quat_wxyz) put(v);
+        for (const double v : r.quat_wxyz) {
+          put(v);
+        }
       }
     }
     out << '\n';

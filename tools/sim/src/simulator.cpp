@@ -51,8 +51,12 @@ Jet linear_in_time(double t_s, double rate, double offset) {
 // Quintic smootherstep: continuous up to the second derivative, so the window adds no jump in alpha or jerk-free
 // steps in acceleration that a numerical check would trip over.
 Jet smootherstep(double t_s, double t0_s, double len_s) {
-  if (t_s <= t0_s) return {};
-  if (t_s >= t0_s + len_s) return {1.0, 0.0, 0.0};
+  if (t_s <= t0_s) {
+    return {};
+  }
+  if (t_s >= t0_s + len_s) {
+    return {1.0, 0.0, 0.0};
+  }
   const double x = (t_s - t0_s) / len_s;
   const double x2 = x * x;
   return {x2 * x * (10.0 - 15.0 * x + 6.0 * x2), 30.0 * x2 * (1.0 - 2.0 * x + x2) / len_s,
@@ -78,7 +82,9 @@ struct Dof {
 
   [[nodiscard]] Jet at(double t_s, double main_t0_s) const {
     Jet main;
-    for (const Sine& s : sines) main = main + s.at(t_s);
+    for (const Sine& s : sines) {
+      main = main + s.at(t_s);
+    }
     const Jet window = main_t0_s > 0.0 ? smootherstep(t_s, main_t0_s, kMainRamp_s) : Jet{1.0, 0.0, 0.0};
     Jet out = Jet{offset, 0.0, 0.0} + window * main;
     if (iso_t0_s >= 0.0 && t_s > iso_t0_s && t_s < iso_t0_s + kIsolationLen_s) {
@@ -188,8 +194,9 @@ std::vector<Sine> random_sines(Rng& rng, double total_amp, int count) {
     sum += w;
   }
   std::vector<Sine> out;
-  for (const double w : weights)
+  for (const double w : weights) {
     out.push_back({total_amp * w / sum, rng.uniform(0.3, 2.0), rng.uniform(0.0, 2.0 * kPi)});
+  }
   return out;
 }
 
@@ -285,8 +292,12 @@ void LowerBodyModel::Impl::draw_geometry() {
     mount[s] = Eigen::AngleAxisd(tilt, tilt_axis).toRotationMatrix() * base *
                Eigen::AngleAxisd(in_plane, Vec3::UnitZ()).toRotationMatrix();
   }
-  if (config.l_mA) r_imu[0] = hip_P + mount[0] * to_vec(*config.l_mA);
-  if (config.l_mB) r_imu[1] = mount[1] * to_vec(*config.l_mB);
+  if (config.l_mA) {
+    r_imu[0] = hip_P + mount[0] * to_vec(*config.l_mA);
+  }
+  if (config.l_mB) {
+    r_imu[1] = mount[1] * to_vec(*config.l_mB);
+  }
 }
 
 void LowerBodyModel::Impl::draw_motion() {
@@ -302,7 +313,9 @@ void LowerBodyModel::Impl::draw_motion() {
     const double f0_hz = rng.uniform(0.7, 1.0);
     const double phase0 = rng.uniform(0.0, 2.0 * kPi);
     std::array<double, kDofCount> lag{};
-    for (double& l : lag) l = rng.uniform(-0.4, 0.4);
+    for (double& l : lag) {
+      l = rng.uniform(-0.4, 0.4);
+    }
     lag[kKneeFlex] -= 1.2;        // the knee flexes after the hip
     lag[kPelPitch] += 0.5 * kPi;  // the pelvis tilts at the ends of the swing, not with it
     lag[kHipRot] += kPi;          // the thigh counter-rotates against the pelvis yaw and keeps facing forward
@@ -316,7 +329,9 @@ void LowerBodyModel::Impl::draw_motion() {
     amp = config.motion_type == 2
               ? std::array<double, kDofCount>{0.05, 0.04, 0.03, 0.3, 0.1, 0.7, 0.65, 0.4, 0.25, 0.45, 0.3, 0.4}
               : std::array<double, kDofCount>{0.05, 0.04, 0.03, 0.15, 0.15, 0.2, 0.6, 0.3, 0.35, 0.45, 0.15, 0.25};
-    for (std::size_t j = 0; j < kDofCount; ++j) dofs[j].sines = random_sines(rng, amp[j], 3);
+    for (std::size_t j = 0; j < kDofCount; ++j) {
+      dofs[j].sines = random_sines(rng, amp[j], 3);
+    }
   }
   if (hinge) {
     dofs[kKneeAbd].sines.clear();
@@ -333,7 +348,9 @@ void LowerBodyModel::Impl::draw_motion() {
         "", "", "", "", "", "", "hip_flex", "hip_abd", "hip_rot", "knee_flex", "knee_abd", "knee_rot"};
     double t_s = kIsolationLead_s;
     for (const auto& [dof, iso_amp] : plan) {
-      if (hinge && (dof == kKneeAbd || dof == kKneeRot)) continue;
+      if (hinge && (dof == kKneeAbd || dof == kKneeRot)) {
+        continue;
+      }
       dofs[dof].iso_amp = iso_amp;
       dofs[dof].iso_t0_s = t_s;
       truth.isolation.push_back({names[dof], t_s, t_s + kIsolationLen_s});
@@ -371,14 +388,18 @@ void LowerBodyModel::Impl::fill_truth() {
   for (std::size_t k = 0; k < io::kImuCount; ++k) {
     truth.imu_pos_segment_m[k] = to_array(r_imu[k]);
     Eigen::Quaterniond q(mount[k]);
-    if (q.w() < 0.0) q.coeffs() = -q.coeffs();
+    if (q.w() < 0.0) {
+      q.coeffs() = -q.coeffs();
+    }
     truth.mount_quat_wxyz[k] = {q.w(), q.x(), q.y(), q.z()};
   }
 }
 
 BodyState LowerBodyModel::Impl::evaluate(double t_s) const {
   std::array<Jet, kDofCount> q;
-  for (std::size_t j = 0; j < kDofCount; ++j) q[j] = dofs[j].at(t_s, main_t0_s);
+  for (std::size_t j = 0; j < kDofCount; ++j) {
+    q[j] = dofs[j].at(t_s, main_t0_s);
+  }
 
   SegState pelvis;
   pelvis.rot = compose(compose(elementary(Vec3::UnitZ(), q[kPelYaw]), elementary(Vec3::UnitY(), q[kPelPitch])),
@@ -443,17 +464,25 @@ namespace {
 
 void validate(const SimConfig& c) {
   auto finite_positive = [](double x) { return std::isfinite(x) && x > 0.0; };
-  if (!finite_positive(c.rate_hz)) throw std::invalid_argument("rate_hz must be a positive number");
-  if (!finite_positive(c.duration_s)) throw std::invalid_argument("duration_s must be a positive number");
+  if (!finite_positive(c.rate_hz)) {
+    throw std::invalid_argument("rate_hz must be a positive number");
+  }
+  if (!finite_positive(c.duration_s)) {
+    throw std::invalid_argument("duration_s must be a positive number");
+  }
   if (!std::isfinite(c.mount_in_plane_max_deg) || c.mount_in_plane_max_deg < 0.0 || c.mount_in_plane_max_deg > 180.0) {
     throw std::invalid_argument("mount_in_plane_max_deg must be in [0, 180]");
   }
-  if (c.duration_s * c.rate_hz > kMaxSamples) throw std::invalid_argument("duration_s * rate_hz is too large");
+  if (c.duration_s * c.rate_hz > kMaxSamples) {
+    throw std::invalid_argument("duration_s * rate_hz is too large");
+  }
   const NoiseConfig& n = c.noise;
   for (const double x :
        {n.gyr_noise_rad_s, n.acc_noise_mps2, n.gyr_bias_rad_s, n.acc_bias_mps2, n.gyr_scale_err, n.acc_scale_err,
         n.acc_range_mps2, n.gyr_range_rad_s, n.mag_noise_ut, n.ori_tilt_rw_deg_sqrt_s, n.ori_heading_offset_deg}) {
-    if (!std::isfinite(x) || x < 0.0) throw std::invalid_argument("noise parameters must be finite and >= 0");
+    if (!std::isfinite(x) || x < 0.0) {
+      throw std::invalid_argument("noise parameters must be finite and >= 0");
+    }
   }
 }
 
@@ -519,17 +548,23 @@ SimOutput simulate(const SimConfig& config) {
         row[s].acc_mps2[ua] = saturate(acc[a], nc.acc_range_mps2);
         row[s].mag_ut[ua] = config.with_mag ? mag[a] : 0.0;
       }
-      if (i > 0) e.tilt_rad += tilt_n;  // the error starts at zero: the filter was aligned at start-up
+      if (i > 0) {
+        e.tilt_rad += tilt_n;  // the error starts at zero: the filter was aligned at start-up
+      }
       if (config.with_orientation) {
         // Errors act in G: tilt about horizontal axes, heading about the vertical.
         const Vec3 tilt_vec(e.tilt_rad.x(), e.tilt_rad.y(), 0.0);
         const double tilt_angle = tilt_vec.norm();
         Mat3 r_err = Eigen::AngleAxisd(e.heading_rad, Vec3::UnitZ()).toRotationMatrix();
-        if (tilt_angle > 0.0) r_err = r_err * Eigen::AngleAxisd(tilt_angle, tilt_vec / tilt_angle).toRotationMatrix();
+        if (tilt_angle > 0.0) {
+          r_err = r_err * Eigen::AngleAxisd(tilt_angle, tilt_vec / tilt_angle).toRotationMatrix();
+        }
         Eigen::Quaterniond q(r_err * k.R_GS);
         q.normalize();
         // Keep the quaternion sign continuous in time: consumers may interpolate.
-        if ((i == 0 && q.w() < 0.0) || (i > 0 && q.dot(prev_q[s]) < 0.0)) q.coeffs() = -q.coeffs();
+        if ((i == 0 && q.w() < 0.0) || (i > 0 && q.dot(prev_q[s]) < 0.0)) {
+          q.coeffs() = -q.coeffs();
+        }
         prev_q[s] = q;
         row[s].quat_wxyz = {q.w(), q.x(), q.y(), q.z()};
       }
@@ -565,7 +600,9 @@ nlohmann::json truth_to_json(const Truth& truth, const SimConfig& config) {
   j["imus"] = imus;
   j["main_motion_start_s"] = truth.main_motion_start_s;
   nlohmann::json iso = nlohmann::json::array();
-  for (const IsolationWindow& w : truth.isolation) iso.push_back({{"dof", w.dof}, {"t0_s", w.t0_s}, {"t1_s", w.t1_s}});
+  for (const IsolationWindow& w : truth.isolation) {
+    iso.push_back({{"dof", w.dof}, {"t0_s", w.t0_s}, {"t1_s", w.t1_s}});
+  }
   j["isolation"] = iso;
 
   const NoiseConfig& n = config.noise;
@@ -599,16 +636,22 @@ nlohmann::json truth_to_json(const Truth& truth, const SimConfig& config) {
 
 Table1 table1_statistic(const io::Recording& rec) {
   Table1 out{};
-  if (rec.rows.empty()) return out;
+  if (rec.rows.empty()) {
+    return out;
+  }
   for (std::size_t s = 0; s < io::kImuCount; ++s) {
-    if (!rec.has_imu[s]) continue;
+    if (!rec.has_imu[s]) {
+      continue;
+    }
     for (const auto& row : rec.rows) {
       const auto& w = row[s].gyr_rad_s;
       out[s][0] += (w[0] - w[1]) * (w[0] - w[1]);
       out[s][1] += (w[0] - w[2]) * (w[0] - w[2]);
       out[s][2] += (w[1] - w[2]) * (w[1] - w[2]);
     }
-    for (double& x : out[s]) x /= static_cast<double>(rec.rows.size());
+    for (double& x : out[s]) {
+      x /= static_cast<double>(rec.rows.size());
+    }
   }
   return out;
 }

@@ -354,9 +354,7 @@ template <typename S>
   r.excitation_hip = obs::excitation_score(r.observability, 0, opt.excitation_reference_m);
   r.excitation_knee = obs::excitation_score(r.observability, 6, opt.excitation_reference_m);
 
-  if (!x.allFinite()) {
-    r.status = CalibStatus::kNoConvergence;
-  } else if (!solver::converged(r.solver_status)) {
+  if (!x.allFinite() || !solver::converged(r.solver_status)) {
     r.status = CalibStatus::kNoConvergence;
   } else if (r.excitation_hip < opt.min_excitation || r.excitation_knee < opt.min_excitation) {
     r.status = CalibStatus::kInsufficientExcitation;
