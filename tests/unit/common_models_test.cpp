@@ -28,6 +28,23 @@ std::vector<KinFrame<double>> random_frames(std::size_t n, unsigned seed) {
   return frames;
 }
 
+/// Coupling switched on with arbitrary but plausible weights and plane normal.
+calib::RelativeProblemConfig<double> coupled_config() {
+  calib::RelativeProblemConfig<double> cfg;
+  cfg.use_coupling = true;
+  cfg.n_p1 = Vec3<double>(0.1, 0.05, 1.0).normalized();
+  cfg.weight_15a = 300.0;
+  cfg.weight_15b = 7.0;
+  return cfg;
+}
+
+/// Lever arms of realistic size, in LeverArms order.
+VecN<double, 12> lever_arms() {
+  VecN<double, 12> x;
+  x << 0.05, 0.09, 0.03, -0.17, 0.004, 0.03, 0.2, -0.05, 0.06, -0.1, 0.04, 0.07;
+  return x;
+}
+
 TEST(Kinematics, SkewIsCrossProduct) {
   const Vec3<double> a(0.3, -1.2, 2.0);
   const Vec3<double> b(-0.7, 0.1, 0.4);
@@ -62,27 +79,18 @@ TEST(Jacobian, SeelJointProblemHipAndKnee) {
 TEST(Jacobian, RelativeProblemWithCouplingAndHingePrior) {
   const auto frames = random_frames(30, 2);
   const Span<const KinFrame<double>> span(frames.data(), frames.size());
-  calib::RelativeProblemConfig<double> cfg;
-  cfg.use_coupling = true;
-  cfg.n_p1 = Vec3<double>(0.1, 0.05, 1.0).normalized();
-  cfg.weight_15a = 300.0;
-  cfg.weight_15b = 7.0;
+  calib::RelativeProblemConfig<double> cfg = coupled_config();
   cfg.hinge_prior_weight = 0.3;
   cfg.knee_axis_b = Vec3<double>(0.1, 1.0, 0.0).normalized();
   cfg.knee_axis_c = Vec3<double>(0.0, 1.0, 0.2).normalized();
-  VecN<double, 12> x;
-  x << 0.05, 0.09, 0.03, -0.17, 0.004, 0.03, 0.2, -0.05, 0.06, -0.1, 0.04, 0.07;
+  const VecN<double, 12> x = lever_arms();
   EXPECT_LT(test::max_jacobian_error<12>(calib::RelativeProblem<double>(span, cfg), x), 1e-6);
 }
 
 TEST(CompressedRelativeProblem, SameCostAsStreamingUpToAConstantAndSameGradient) {
   const auto frames = random_frames(200, 5);
   const Span<const KinFrame<double>> span(frames.data(), frames.size());
-  calib::RelativeProblemConfig<double> cfg;
-  cfg.use_coupling = true;
-  cfg.n_p1 = Vec3<double>(0.1, 0.05, 1.0).normalized();
-  cfg.weight_15a = 300.0;
-  cfg.weight_15b = 7.0;
+  const calib::RelativeProblemConfig<double> cfg = coupled_config();
   const calib::RelativeProblem<double> streamed(span, cfg);
   const calib::CompressedRelativeProblem<double> compressed(calib::accumulate_relative_linear(span, Joint::kHip),
                                                             calib::accumulate_relative_linear(span, Joint::kKnee), cfg);
@@ -93,8 +101,7 @@ TEST(CompressedRelativeProblem, SameCostAsStreamingUpToAConstantAndSameGradient)
     ne.finish();
     return std::make_pair(ne.cost(), ne.jtr());
   };
-  VecN<double, 12> x1;
-  x1 << 0.05, 0.09, 0.03, -0.17, 0.004, 0.03, 0.2, -0.05, 0.06, -0.1, 0.04, 0.07;
+  const VecN<double, 12> x1 = lever_arms();
   const VecN<double, 12> x2 = -0.5 * x1 + VecN<double, 12>::Constant(0.02);
   const auto s1 = cost_and_grad(streamed, x1);
   const auto s2 = cost_and_grad(streamed, x2);
