@@ -74,6 +74,11 @@ Line& Line::fixed(float v, int decimals) noexcept {
   if (v < 0.0F && q != 0U) {
     put('-');
   }
+  scaled(q, scale, decimals);
+  return *this;
+}
+
+void Line::scaled(std::uint32_t q, std::uint32_t scale, int decimals) noexcept {
   u32(q / scale);
   if (decimals > 0) {
     put('.');
@@ -82,7 +87,6 @@ Line& Line::fixed(float v, int decimals) noexcept {
       put(static_cast<char>('0' + (frac / kPow10[d]) % 10U));
     }
   }
-  return *this;
 }
 
 Line& Line::sci(float v, int decimals) noexcept {
@@ -112,14 +116,7 @@ Line& Line::sci(float v, int decimals) noexcept {
     q /= 10U;
     ++exp10;
   }
-  u32(q / scale);
-  if (decimals > 0) {
-    put('.');
-    const std::uint32_t frac = q % scale;
-    for (int d = decimals - 1; d >= 0; --d) {
-      put(static_cast<char>('0' + (frac / kPow10[d]) % 10U));
-    }
-  }
+  scaled(q, scale, decimals);
   put('e');
   put(exp10 < 0 ? '-' : '+');
   const int e = exp10 < 0 ? -exp10 : exp10;

@@ -30,6 +30,8 @@ class Line {
   void flush() noexcept;
 
  private:
+  /// Writes q / scale with `decimals` zero-padded fraction digits (q is the value times scale, rounded).
+  void scaled(std::uint32_t q, std::uint32_t scale, int decimals) noexcept;
   void put(char c) noexcept;
   static constexpr std::size_t kCapacity = 240;
   char buf_[kCapacity + 2] = {};
