@@ -269,13 +269,22 @@ class LevenbergMarquardt {
       diag = diag.cwiseMax(std::numeric_limits<S>::min());
       MatN<S, N> a = current->jtj();
       a.diagonal() += lambda * diag;
-      const Eigen::LDLT<MatN<S, N>> ldlt(a);
       Params dx = Params::Zero();
-      bool solved = ldlt.info() == Eigen::Success;
-      if (solved) {
-        dx = ldlt.solve(-g);
-        solved = dx.allFinite();
+      bool solved = false;
+      if constexpr (N == 1) {
+        // LDLT's pivot swap is dead code for a 1x1 system, yet GCC 12 -O3 flags it with -Warray-bounds.
+        solved = a(0, 0) > S(0);
+        if (solved) {
+          dx(0) = -g(0) / a(0, 0);
+        }
+      } else {
+        const Eigen::LDLT<MatN<S, N>> ldlt(a);
+        solved = ldlt.info() == Eigen::Success;
+        if (solved) {
+          dx = ldlt.solve(-g);
+        }
       }
+      solved = solved && dx.allFinite();
       if (!solved) {
         lambda *= nu;
         nu *= S(2);
