@@ -3,6 +3,8 @@ include(GoogleTest)
 add_subdirectory(unit)
 
 add_test(NAME cli.simulate_calibrate COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/simulate_calibrate.sh $<TARGET_FILE:legcal>)
+add_test(NAME cli.eval_quick COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/eval_quick.sh $<TARGET_FILE:legcal>)
+set_tests_properties(cli.eval_quick PROPERTIES TIMEOUT 600)
 
 # The Cortex-M4F test image (built by the cortex-m4f preset) under QEMU; skipped when that build is absent.
 add_test(NAME target.qemu_image COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/run_target_image.sh)

@@ -1,4 +1,5 @@
 add_subdirectory(sim)
+add_subdirectory(eval)
 if(LEGCAL_BENCH)
   add_subdirectory(bench)
 endif()

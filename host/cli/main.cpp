@@ -1,6 +1,7 @@
 #include <CLI/CLI.hpp>
 
 #include "commands.hpp"
+#include "legcal/eval/eval.hpp"
 #include "legcal/sim/sim_cli.hpp"
 
 int main(int argc, char** argv) {
@@ -9,6 +10,7 @@ int main(int argc, char** argv) {
   legcal::cli::add_calibrate_command(app);
   legcal::cli::add_compare_command(app);
   legcal::sim::add_simulate_command(app);
+  legcal::eval::add_eval_command(app);
   CLI11_PARSE(app, argc, argv);
   return 0;
 }

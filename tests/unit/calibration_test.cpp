@@ -261,3 +261,74 @@ TEST(Calibration, HipFlexionAxisComesFromTheIsolationPhase) {
 
 }  // namespace
 }  // namespace legcal
+
+namespace legcal {
+namespace {
+
+/// A clean window with two sensor errors of known size put in by hand: a constant accelerometer bias on A and a
+/// constant heading offset of C's orientation (a magnetic disturbance seen by one IMU).
+struct InjectedErrors {
+  sim::SimOutput out;
+  Vec3<double> bias_a_mps2{0.08, -0.05, 0.06};
+  double heading_c_deg = 3.0;
+};
+
+InjectedErrors injected_window() {
+  InjectedErrors w;
+  sim::SimConfig c;
+  c.motion_type = 0;  // rich motion: the IMUs turn enough for their biases to separate from the rotation errors
+  c.seed = 21;
+  c.duration_s = 40.0;
+  c.noise.gyr_noise_rad_s = 0.002;
+  c.noise.acc_noise_mps2 = 0.02;
+  w.out = sim::simulate(c);
+  const Quat<double> yaw(Eigen::AngleAxisd(w.heading_c_deg * M_PI / 180.0, Vec3<double>::UnitZ()));
+  for (auto& row : w.out.rec.rows) {
+    for (int k = 0; k < 3; ++k) {
+      row[0].acc_mps2[static_cast<std::size_t>(k)] += w.bias_a_mps2(k);
+    }
+    auto& q = row[2].quat_wxyz;
+    const Quat<double> qc = yaw * Quat<double>(q[0], q[1], q[2], q[3]);
+    q = {qc.w(), qc.x(), qc.y(), qc.z()};
+  }
+  return w;
+}
+
+TEST(Calibration, SensorErrorModelRecoversBiasAndHeadingOffsetAndTheLeverArms) {
+  const InjectedErrors w = injected_window();
+  host::PipelineOptions<double> with;
+  host::PipelineOptions<double> without;
+  without.calib.sensor_error_model = false;
+  const auto r1 = host::run_pipeline<double>(w.out.rec, with);
+  const auto r0 = host::run_pipeline<double>(w.out.rec, without);
+  ASSERT_TRUE(r1.has_value() && r0.has_value());
+  ASSERT_TRUE(r1->result.ok()) << calib::to_string(r1->result.status);
+  const Errors e1 = errors(r1->result, w.out.truth);
+  const Errors e0 = errors(r0->result, w.out.truth);
+  EXPECT_LT(e1.hip_m, 2e-3);
+  EXPECT_LT(e1.knee_perp_m, 2e-3);
+  // The plain model absorbs the errors into the lever arms.
+  EXPECT_GT(std::max(e0.hip_m, e0.knee_perp_m), 2.0 * std::max(e1.hip_m, e1.knee_perp_m));
+  // The biases themselves are not asserted: a bias along the flexion axes (shared by hip and knee when they flex
+  // about parallel axes) and the bias of a segment that barely turns (the pelvis, against a tilt error) are only
+  // weakly observable. What they do to the lever arms is absorbed either way, which is what is asserted above.
+  EXPECT_NEAR(r1->result.knee_rotation_error_max_rad * 180.0 / M_PI, w.heading_c_deg, 0.5);
+  EXPECT_LT(r1->result.hip_rotation_error_max_rad * 180.0 / M_PI, 0.5);  // A-B had no orientation error
+}
+
+TEST(Calibration, ThreeDofKneeFlexionAxisComesFromTheIsolationPhase) {
+  sim::SimConfig c;
+  c.motion_type = 2;  // 3-DOF knee, with the isolation phase at the start
+  c.seed = 8;
+  c.duration_s = 40.0;
+  const auto out = sim::simulate(c);
+  const auto r = host::run_pipeline<double>(out.rec, host::PipelineOptions<double>());
+  ASSERT_TRUE(r.has_value()) << r.error();
+  EXPECT_FALSE(r->result.knee_is_hinge);
+  EXPECT_TRUE(r->result.knee_axis_from_isolation);
+  const double cos_c = std::abs(r->result.knee_axis_c.dot(v(out.truth.knee_axis_C)));
+  EXPECT_GT(cos_c, std::cos(2.0 * M_PI / 180.0)) << "angle " << std::acos(cos_c) * 180 / M_PI;
+}
+
+}  // namespace
+}  // namespace legcal

@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include "legcal/axes/axes.hpp"
+#include "legcal/calib/extended.hpp"
 #include "legcal/calib/problems.hpp"
 #include "legcal/models/hinge.hpp"
 #include "legcal/solver/lm.hpp"
@@ -85,6 +86,55 @@ TEST(Jacobian, RelativeProblemWithCouplingAndHingePrior) {
   cfg.knee_axis_c = Vec3<double>(0.0, 1.0, 0.2).normalized();
   const VecN<double, 12> x = lever_arms();
   EXPECT_LT(test::max_jacobian_error<12>(calib::RelativeProblem<double>(span, cfg), x), 1e-6);
+}
+
+TEST(Jacobian, ExtendedRelativeProblemWithBiasRotationSplineAndHingePrior) {
+  using Problem = calib::ExtendedRelativeProblem<double, 4>;
+  const auto frames = random_frames(40, 3);
+  const Span<const KinFrame<double>> span(frames.data(), frames.size());
+  calib::ExtendedConfig<double> cfg;
+  cfg.data_sigma_mps2 = 0.07;
+  cfg.hinge_prior_weight = 0.3;
+  cfg.knee_axis_b = Vec3<double>(0.1, 1.0, 0.0).normalized();
+  cfg.knee_axis_c = Vec3<double>(0.0, 1.0, 0.2).normalized();
+  std::mt19937 rng(9);
+  std::normal_distribution<double> g(0.0, 1.0);
+  VecN<double, Problem::N> x;
+  x.head<12>() = lever_arms();
+  for (int i = 12; i < Problem::N; ++i) {
+    x(i) = (i < 21 ? 0.05 : 0.03) * g(rng);  // biases in m/s^2, knot rotations in rad
+  }
+  EXPECT_LT(test::max_jacobian_error<Problem::N>(Problem(span, cfg), x), 1e-6);
+}
+
+TEST(ExtendedRelativeProblem, SplineWeightsInterpolateBetweenEndKnots) {
+  using Problem = calib::ExtendedRelativeProblem<double, 5>;
+  int k0 = -1;
+  double w0 = -1.0;
+  Problem::knot_weights(0, 101, &k0, &w0);
+  EXPECT_EQ(k0, 0);
+  EXPECT_DOUBLE_EQ(w0, 1.0);
+  Problem::knot_weights(100, 101, &k0, &w0);  // last frame: all weight on the last knot
+  EXPECT_EQ(k0, 3);
+  EXPECT_NEAR(w0, 0.0, 1e-12);
+  Problem::knot_weights(50, 101, &k0, &w0);  // the middle frame sits on knot 2
+  EXPECT_NEAR(static_cast<double>(k0) + 1.0 - w0, 2.0, 1e-12);
+  Problem::knot_weights(60, 101, &k0, &w0);  // 2.4 knots along: 60 % on knot 2, 40 % on knot 3
+  EXPECT_EQ(k0, 2);
+  EXPECT_NEAR(w0, 0.6, 1e-12);
+}
+
+TEST(ExtendedRelativeProblem, MarginalInformationIsTheInverseOfTheCovarianceBlock) {
+  std::mt19937 rng(4);
+  std::normal_distribution<double> g(0.0, 1.0);
+  Eigen::Matrix<double, 9, 20> a;
+  for (int i = 0; i < a.size(); ++i) {
+    a(i) = g(rng);
+  }
+  const MatN<double, 9> h = a * a.transpose() + MatN<double, 9>::Identity();
+  const MatN<double, 4> m = calib::marginal_information<double, 4, 9>(h);
+  const MatN<double, 4> cov_block = h.inverse().topLeftCorner<4, 4>();
+  EXPECT_LT((m * cov_block - MatN<double, 4>::Identity()).cwiseAbs().maxCoeff(), 1e-9);
 }
 
 TEST(CompressedRelativeProblem, SameCostAsStreamingUpToAConstantAndSameGradient) {

@@ -1,3 +1,4 @@
+#include <array>
 #include <cmath>
 #include <limits>
 #include <random>
@@ -12,6 +13,8 @@ namespace legcal {
 namespace {
 
 using solver::LevenbergMarquardt;
+using solver::Loss;
+using solver::NormalEquations;
 using solver::Status;
 
 // y = a exp(b t) + c, a streamed curve fit with a known answer.
@@ -86,6 +89,39 @@ struct Line {
     }
   }
 };
+
+TEST(NormalEquations, SparseBlocksSumLikeTheirDenseJacobians) {
+  // Scattered columns in no particular order, a robust loss that down-weights some blocks, and more blocks than
+  // one chunk.
+  std::mt19937 rng(12);
+  std::normal_distribution<double> g(0.0, 1.0);
+  const std::array<int, 4> cols = {7, 2, 9, 0};
+  NormalEquations<double, 10> dense;
+  NormalEquations<double, 10> sparse;
+  dense.reset(true, Loss::kHuber, 1.5);
+  sparse.reset(true, Loss::kHuber, 1.5);
+  for (int i = 0; i < 150; ++i) {
+    Eigen::Matrix<double, 3, 4> j;
+    for (int k = 0; k < j.size(); ++k) {
+      j(k) = g(rng);
+    }
+    const VecN<double, 3> r(g(rng), g(rng), 2.0 * g(rng));
+    Eigen::Matrix<double, 3, 10> jd = Eigen::Matrix<double, 3, 10>::Zero();
+    for (int c = 0; c < 4; ++c) {
+      jd.col(cols[static_cast<std::size_t>(c)]) = j.col(c);
+    }
+    dense.add(r, jd);
+    sparse.add_sparse(r, j, cols);
+  }
+  dense.finish();
+  sparse.finish();
+  EXPECT_LT((dense.jtj() - sparse.jtj()).cwiseAbs().maxCoeff(), 1e-12);
+  EXPECT_LT((dense.jtr() - sparse.jtr()).cwiseAbs().maxCoeff(), 1e-12);
+  EXPECT_DOUBLE_EQ(dense.cost(), sparse.cost());
+  EXPECT_EQ(dense.residual_count(), sparse.residual_count());
+  EXPECT_NE(sparse.jtj()(9, 7), 0.0);  // the off-diagonal blocks are filled, and mirrored by finish()
+  EXPECT_EQ(sparse.jtj()(1, 1), 0.0);  // untouched columns stay empty
+}
 
 TEST(LevenbergMarquardt, RecoversExponentialFitExactly) {
   const ExpFit f = make_exp_fit(2.0, -1.5, 0.3);

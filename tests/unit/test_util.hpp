@@ -1,6 +1,7 @@
 // Helpers shared by the unit tests: numeric differentiation and a sink that records what a problem streams.
 #pragma once
 
+#include <array>
 #include <vector>
 
 #include <Eigen/Core>
@@ -34,6 +35,15 @@ struct CaptureSink {
   template <int M>
   void add_exact(const Eigen::Matrix<double, M, 1>& res) {
     add<M>(res);
+  }
+  template <int M, std::size_t C>
+  void add_sparse(const Eigen::Matrix<double, M, 1>& res, const Eigen::Matrix<double, M, static_cast<int>(C)>& jac,
+                  const std::array<int, C>& cols) {
+    Eigen::Matrix<double, M, N> dense = Eigen::Matrix<double, M, N>::Zero();
+    for (std::size_t c = 0; c < C; ++c) {
+      dense.col(cols[c]) = jac.col(static_cast<Eigen::Index>(c));
+    }
+    add<M>(res, dense);
   }
   void add_scalar(double res, const Eigen::Matrix<double, 1, N>& jac) {
     r.push_back(res);

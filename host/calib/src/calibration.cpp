@@ -59,7 +59,13 @@ nlohmann::ordered_json result_to_json(const PipelineResult<double>& p, const Pip
                {"along_axis_shift_m", r.knee_along_axis_shift_m}};
   j["axes_source"] = {
       {"hip", r.hip_axis_estimated ? (r.hip_axis_from_isolation ? "isolation_phase" : "whole_window") : "given"},
-      {"knee", r.knee_axis_estimated ? "estimated" : "given"}};
+      {"knee", r.knee_axis_estimated ? (r.knee_axis_from_isolation ? "isolation_phase" : "whole_window") : "given"}};
+  // What the sensor-error model (auto) estimated alongside the lever arms; zeros for the other methods.
+  j["sensor_errors"] = {
+      {"acc_bias_mps2",
+       {{"A", vec(r.acc_bias_mps2[0])}, {"B", vec(r.acc_bias_mps2[1])}, {"C", vec(r.acc_bias_mps2[2])}}},
+      {"hip_rotation_error_max_deg", r.hip_rotation_error_max_rad * 180.0 / 3.14159265358979},
+      {"knee_rotation_error_max_deg", r.knee_rotation_error_max_rad * 180.0 / 3.14159265358979}};
   const auto& o = r.observability;
   nlohmann::ordered_json weakest = nlohmann::ordered_json::array();
   for (const auto& t : obs::main_terms<double, 12>(o.weakest_direction())) {

@@ -189,6 +189,76 @@ TEST(SimOrientationErrors, HeadingOffsetIsConstantAboutVertical) {
   }
 }
 
+TEST(SimMagDisturbance, FieldAndHeadingErrorOnlyWhereTheEpisodesAre) {
+  const SimConfig clean = short_config();
+  SimConfig c = clean;
+  c.noise.mag_disturbance_episodes = 2;
+  c.noise.mag_disturbance_duration_s = 4.0;
+  c.noise.mag_disturbance_ut = 30.0;
+  c.noise.mag_disturbance_heading_deg = 6.0;
+  const SimOutput a = simulate(clean);
+  const SimOutput b = simulate(c);
+  ASSERT_EQ(b.truth.mag_disturbances.size(), 2U * io::kImuCount);
+  EXPECT_TRUE(a.truth.mag_disturbances.empty());
+  for (std::size_t s = 0; s < io::kImuCount; ++s) {
+    std::size_t inside = 0;
+    for (std::size_t k = 0; k < b.rec.size(); ++k) {
+      const double t = b.rec.t_s[k];
+      const MagDisturbance* in = nullptr;
+      bool after_any = false;
+      for (const MagDisturbance& d : b.truth.mag_disturbances) {
+        if (static_cast<std::size_t>(d.imu) != s) continue;
+        if (t >= d.t0_s && t < d.t1_s) in = &d;
+        after_any = after_any || t >= d.t0_s;
+      }
+      // The magnetometer: the earth field plus exactly the episode's field, in the IMU frame (true orientation).
+      const Quat q_true = quat_of(a.rec.rows[k][s]);
+      const Vec3 field_G = q_true.toRotationMatrix() * vec_of(b.rec.rows[k][s].mag_ut) - kEarthField_ut;
+      const Vec3 expected = in != nullptr ? vec_of(in->field_G_ut) : Vec3::Zero();
+      if (in != nullptr && k > 0 && b.rec.t_s[k - 1] >= in->t0_s) ++inside;
+      EXPECT_LT((field_G - expected).norm(), 1e-9) << "IMU " << s << " t " << t;
+      // The orientation output: a pure heading error, zero before the first episode.
+      const Eigen::AngleAxisd e(quat_of(b.rec.rows[k][s]) * q_true.conjugate());
+      if (!after_any) {
+        EXPECT_LT(e.angle(), 1e-12);
+      } else if (e.angle() > 1e-9) {
+        EXPECT_NEAR(std::abs(e.axis().z()), 1.0, 1e-6);
+        EXPECT_LT(e.angle(), 2.0 * 6.0 * kPi / 180.0 + 1e-9);
+      }
+    }
+    EXPECT_GT(inside, 0U);
+  }
+  // With one episode per IMU, the heading error peaks at its end and has mostly decayed 30 s (3 time constants)
+  // later.
+  SimConfig one = c;
+  one.noise.mag_disturbance_episodes = 1;
+  one.duration_s = 60.0;
+  SimConfig one_clean = clean;
+  one_clean.duration_s = 60.0;
+  const SimOutput o = simulate(one);
+  const SimOutput oc = simulate(one_clean);
+  for (const MagDisturbance& d : o.truth.mag_disturbances) {
+    const auto s = static_cast<std::size_t>(d.imu);
+    auto heading_deg = [&](double t_s) {
+      const auto k = std::min(static_cast<std::size_t>(std::floor(t_s * one.rate_hz)), o.rec.size() - 1);
+      return Eigen::AngleAxisd(quat_of(o.rec.rows[k][s]) * quat_of(oc.rec.rows[k][s]).conjugate()).angle() * 180.0 /
+             kPi;
+    };
+    EXPECT_NEAR(heading_deg(d.t1_s - 0.01), 6.0, 0.1);
+    if (d.t1_s + 30.0 < one.duration_s) {
+      EXPECT_LT(heading_deg(d.t1_s + 30.0), 6.0 * 0.06);
+    }
+  }
+}
+
+TEST(SimMagDisturbance, NoEpisodesLeavesTheBytesUnchanged) {
+  SimConfig c = short_config();
+  c.noise = consumer_mems();
+  SimConfig d = c;
+  d.noise.mag_disturbance_ut = 50.0;  // no episodes: the field size must not matter
+  EXPECT_TRUE(same_recording(simulate(c).rec, simulate(d).rec));
+}
+
 TEST(SimOrientationErrors, TiltRandomWalkGrowsLikeSqrtTimeAboutHorizontalAxes) {
   constexpr double kRw_deg_sqrt_s = 0.5;
   double sum_sq_rad2 = 0.0;

@@ -27,6 +27,10 @@ struct SimulateOptions {
   bool aligned = false;
   bool three_dof_knee = false;
   std::string isolation = "auto";
+  int mag_episodes = 0;
+  double mag_episode_s = 5.0;
+  double mag_field_ut = 30.0;
+  double mag_heading_deg = 5.0;
   std::vector<double> l_mA, l_mB;
   std::string out_csv, out_truth;
 };
@@ -65,6 +69,10 @@ void run_simulate(const SimulateOptions& o) {
   c.random_mounting = !o.aligned;
   if (o.isolation != "auto") c.axis_isolation = o.isolation == "on";
   if (o.noise == "mems") c.noise = consumer_mems(o.rate_hz);
+  c.noise.mag_disturbance_episodes = o.mag_episodes;
+  c.noise.mag_disturbance_duration_s = o.mag_episode_s;
+  c.noise.mag_disturbance_ut = o.mag_field_ut;
+  c.noise.mag_disturbance_heading_deg = o.mag_heading_deg;
   c.with_orientation = !o.no_orientation;
   c.with_mag = !o.no_mag;
   if (!o.l_mA.empty()) c.l_mA = std::array<double, 3>{o.l_mA[0], o.l_mA[1], o.l_mA[2]};
@@ -113,6 +121,21 @@ void add_simulate_command(CLI::App& app) {
   sub->add_option("--isolation", opts->isolation,
                   "Axis-isolation phase (each joint DOF alone) at the start: auto = on for types 1 and 2")
       ->check(CLI::IsMember({"auto", "on", "off"}))
+      ->capture_default_str();
+  sub->add_option("--mag-disturbances", opts->mag_episodes,
+                  "Magnetic-disturbance episodes per IMU (field added to the magnetometer, heading error pulled "
+                  "into the orientation output)")
+      ->check(CLI::Range(0, 100))
+      ->capture_default_str();
+  sub->add_option("--mag-disturbance-s", opts->mag_episode_s, "Length of each episode in seconds")
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
+  sub->add_option("--mag-disturbance-ut", opts->mag_field_ut, "Disturbing field in uT (earth: 45 uT)")
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
+  sub->add_option("--mag-disturbance-heading", opts->mag_heading_deg,
+                  "Heading error in degrees a 9D filter picks up by the end of an episode (decays after)")
+      ->check(CLI::NonNegativeNumber)
       ->capture_default_str();
   sub->add_flag("--no-orientation", opts->no_orientation, "Omit the orientation quaternion columns");
   sub->add_flag("--no-mag", opts->no_mag, "Omit the magnetometer columns");

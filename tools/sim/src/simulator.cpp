@@ -178,6 +178,8 @@ class Rng {
 constexpr std::uint64_t kGeometryStream = 1;
 constexpr std::uint64_t kMotionStream = 2;
 constexpr std::uint64_t kNoiseStream = 3;
+// A stream of its own, so that adding episodes leaves every other draw (and the bytes without episodes) unchanged.
+constexpr std::uint64_t kDisturbanceStream = 4;
 
 std::array<double, 3> to_array(const Vec3& v) {
   return {v.x(), v.y(), v.z()};
@@ -477,12 +479,19 @@ void validate(const SimConfig& c) {
     throw std::invalid_argument("duration_s * rate_hz is too large");
   }
   const NoiseConfig& n = c.noise;
-  for (const double x :
-       {n.gyr_noise_rad_s, n.acc_noise_mps2, n.gyr_bias_rad_s, n.acc_bias_mps2, n.gyr_scale_err, n.acc_scale_err,
-        n.acc_range_mps2, n.gyr_range_rad_s, n.mag_noise_ut, n.ori_tilt_rw_deg_sqrt_s, n.ori_heading_offset_deg}) {
+  for (const double x : {n.gyr_noise_rad_s, n.acc_noise_mps2, n.gyr_bias_rad_s, n.acc_bias_mps2, n.gyr_scale_err,
+                         n.acc_scale_err, n.acc_range_mps2, n.gyr_range_rad_s, n.mag_noise_ut, n.ori_tilt_rw_deg_sqrt_s,
+                         n.ori_heading_offset_deg, n.mag_disturbance_ut, n.mag_disturbance_heading_deg}) {
     if (!std::isfinite(x) || x < 0.0) {
       throw std::invalid_argument("noise parameters must be finite and >= 0");
     }
+  }
+  if (n.mag_disturbance_episodes < 0 || n.mag_disturbance_episodes > 100) {
+    throw std::invalid_argument("mag_disturbance_episodes must be in [0, 100]");
+  }
+  if (n.mag_disturbance_episodes > 0 &&
+      !(n.mag_disturbance_duration_s > 0.0 && n.mag_disturbance_duration_s <= c.duration_s)) {
+    throw std::invalid_argument("mag_disturbance_duration_s must be positive and at most the duration");
   }
 }
 
@@ -518,6 +527,41 @@ SimOutput simulate(const SimConfig& config) {
 
   SimOutput out;
   out.truth = model.truth();
+  {
+    Rng drng(config.seed, kDisturbanceStream);
+    const double span_s = std::max(0.0, config.duration_s - nc.mag_disturbance_duration_s);
+    for (int s = 0; s < static_cast<int>(io::kImuCount); ++s) {
+      for (int k = 0; k < nc.mag_disturbance_episodes; ++k) {
+        MagDisturbance d;
+        d.imu = s;
+        d.t0_s = drng.uniform() * span_s;
+        d.t1_s = d.t0_s + nc.mag_disturbance_duration_s;
+        Vec3 dir(drng.normal(), drng.normal(), drng.normal());
+        dir = dir.norm() > 0.0 ? Vec3(dir.normalized()) : Vec3::UnitX();
+        d.field_G_ut = to_array(nc.mag_disturbance_ut * dir);
+        d.heading_peak_deg = (drng.uniform() < 0.5 ? -1.0 : 1.0) * nc.mag_disturbance_heading_deg;
+        out.truth.mag_disturbances.push_back(d);
+      }
+    }
+  }
+  // Field and heading error of the episodes at time t for IMU s.
+  auto disturbance = [&out](std::size_t s, double t_s, Vec3* field_G_ut) {
+    constexpr double kDecay_s = 10.0;
+    double heading_deg = 0.0;
+    *field_G_ut = Vec3::Zero();
+    for (const MagDisturbance& d : out.truth.mag_disturbances) {
+      if (static_cast<std::size_t>(d.imu) != s || t_s < d.t0_s) {
+        continue;
+      }
+      if (t_s < d.t1_s) {
+        *field_G_ut += Vec3(d.field_G_ut[0], d.field_G_ut[1], d.field_G_ut[2]);
+        heading_deg += d.heading_peak_deg * (t_s - d.t0_s) / (d.t1_s - d.t0_s);
+      } else {
+        heading_deg += d.heading_peak_deg * std::exp(-(t_s - d.t1_s) / kDecay_s);
+      }
+    }
+    return heading_deg * kDegToRad;
+  };
   io::Recording& rec = out.rec;
   rec.has_imu = {true, true, true};
   rec.has_mag = {config.with_mag, config.with_mag, config.with_mag};
@@ -541,7 +585,9 @@ SimOutput simulate(const SimConfig& config) {
       const Eigen::Vector2d tilt_n(tilt_step_rad * rng.normal(), tilt_step_rad * rng.normal());
       const Vec3 gyr = k.omega_rad_s.cwiseProduct(Vec3::Ones() + e.gyr_scale) + e.gyr_bias + gyr_n;
       const Vec3 acc = k.specific_force_mps2().cwiseProduct(Vec3::Ones() + e.acc_scale) + e.acc_bias + acc_n;
-      const Vec3 mag = k.R_GS.transpose() * kEarthField_ut + mag_n;
+      Vec3 field_dist_G_ut;
+      const double heading_dist_rad = disturbance(s, t_s, &field_dist_G_ut);
+      const Vec3 mag = k.R_GS.transpose() * (kEarthField_ut + field_dist_G_ut) + mag_n;
       for (int a = 0; a < 3; ++a) {
         const auto ua = static_cast<std::size_t>(a);
         row[s].gyr_rad_s[ua] = saturate(gyr[a], nc.gyr_range_rad_s);
@@ -555,7 +601,7 @@ SimOutput simulate(const SimConfig& config) {
         // Errors act in G: tilt about horizontal axes, heading about the vertical.
         const Vec3 tilt_vec(e.tilt_rad.x(), e.tilt_rad.y(), 0.0);
         const double tilt_angle = tilt_vec.norm();
-        Mat3 r_err = Eigen::AngleAxisd(e.heading_rad, Vec3::UnitZ()).toRotationMatrix();
+        Mat3 r_err = Eigen::AngleAxisd(e.heading_rad + heading_dist_rad, Vec3::UnitZ()).toRotationMatrix();
         if (tilt_angle > 0.0) {
           r_err = r_err * Eigen::AngleAxisd(tilt_angle, tilt_vec / tilt_angle).toRotationMatrix();
         }
@@ -604,6 +650,15 @@ nlohmann::json truth_to_json(const Truth& truth, const SimConfig& config) {
     iso.push_back({{"dof", w.dof}, {"t0_s", w.t0_s}, {"t1_s", w.t1_s}});
   }
   j["isolation"] = iso;
+  nlohmann::json md = nlohmann::json::array();
+  for (const MagDisturbance& d : truth.mag_disturbances) {
+    md.push_back({{"imu", std::string(1, io::kImuLetters[static_cast<std::size_t>(d.imu)])},
+                  {"t0_s", d.t0_s},
+                  {"t1_s", d.t1_s},
+                  {"field_G_ut", d.field_G_ut},
+                  {"heading_peak_deg", d.heading_peak_deg}});
+  }
+  j["mag_disturbances"] = md;
 
   const NoiseConfig& n = config.noise;
   nlohmann::json c;
@@ -629,7 +684,11 @@ nlohmann::json truth_to_json(const Truth& truth, const SimConfig& config) {
                 {"gyr_range_rad_s", n.gyr_range_rad_s},
                 {"mag_noise_ut", n.mag_noise_ut},
                 {"ori_tilt_rw_deg_sqrt_s", n.ori_tilt_rw_deg_sqrt_s},
-                {"ori_heading_offset_deg", n.ori_heading_offset_deg}};
+                {"ori_heading_offset_deg", n.ori_heading_offset_deg},
+                {"mag_disturbance_episodes", n.mag_disturbance_episodes},
+                {"mag_disturbance_duration_s", n.mag_disturbance_duration_s},
+                {"mag_disturbance_ut", n.mag_disturbance_ut},
+                {"mag_disturbance_heading_deg", n.mag_disturbance_heading_deg}};
   j["config"] = c;
   return j;
 }

@@ -232,6 +232,92 @@ struct HipAxisOptions {
 
 /// Hip flexion axis in B: the single-axis window (pelvis-relative rate in B when orientations exist) whose axis is
 /// closest to the knee axis; its sign follows the knee axis.
+/// A 3-DOF knee has no single axis over the whole window: the dominant axis of its relative rate can be
+/// abduction or rotation as easily as flexion. Where the window holds an axis-isolation phase (each DOF moved on
+/// its own), every single-axis phase is a candidate; the knee's flexion phase is the one whose axis, in B, is
+/// nearly parallel to the axis of one of the hip's single-axis phases (hip and knee flexion axes differ by a few
+/// degrees in anatomy; abduction and rotation axes are far from both). The most energetic such pair wins.
+/// Returns false, leaving the axes unchanged, when no pair qualifies.
+template <typename S>
+[[nodiscard]] bool refine_knee_axis_from_isolation(Span<const KinFrame<S>> frames, S rate_hz, KneeAxis<S>* knee,
+                                                   const HipAxisOptions<S>& opt = HipAxisOptions<S>(),
+                                                   S max_pair_angle_rad = S(0.35)) noexcept {
+  const auto window = static_cast<std::size_t>(opt.window_s * rate_hz);
+  const auto step = static_cast<std::size_t>(opt.step_s * rate_hz);
+  if (window < 10 || step < 1 || frames.size() < window) {
+    return false;
+  }
+  struct Candidate {
+    Vec3<S> axis_b;  // in B (both joints)
+    Vec3<S> axis_c;  // knee only
+    S score;
+  };
+  constexpr int kMaxCandidates = 64;
+  Candidate hips[kMaxCandidates];
+  Candidate knees[kMaxCandidates];
+  int n_hip = 0;
+  int n_knee = 0;
+  for (std::size_t begin = 0; begin + window <= frames.size(); begin += step) {
+    Mat3<S> scatter_h = Mat3<S>::Zero();
+    Mat3<S> scatter_k = Mat3<S>::Zero();
+    for (std::size_t i = begin; i < begin + window; ++i) {
+      const KinFrame<S>& f = frames[i];
+      const Mat3<S> r_ba = kin::relative_rotation(f[ImuId::kB].q_gs, f[ImuId::kA].q_gs);
+      const Mat3<S> r_cb = kin::relative_rotation(f[ImuId::kC].q_gs, f[ImuId::kB].q_gs);
+      const Vec3<S> wh = f[ImuId::kB].gyr_rad_s - r_ba * f[ImuId::kA].gyr_rad_s;
+      const Vec3<S> wk = f[ImuId::kC].gyr_rad_s - r_cb * f[ImuId::kB].gyr_rad_s;
+      scatter_h.noalias() += wh * wh.transpose();
+      scatter_k.noalias() += wk * wk.transpose();
+    }
+    const S trace_h = scatter_h.trace();
+    const S trace_k = scatter_k.trace();
+    if (trace_h / S(window) >= opt.min_energy_rad2_s2 && n_hip < kMaxCandidates) {
+      const Principal<S> p = principal_axis(scatter_h);
+      if (p.eigenvalues(0) / trace_h >= opt.min_planarity) {
+        hips[n_hip++] = {p.axis, Vec3<S>::Zero(), trace_h * p.eigenvalues(0) / trace_h};
+      }
+    }
+    if (trace_k / S(window) >= opt.min_energy_rad2_s2 && n_knee < kMaxCandidates) {
+      const Principal<S> p = principal_axis(scatter_k);
+      if (p.eigenvalues(0) / trace_k >= opt.min_planarity) {
+        // The C-frame axis carried into B through the relative orientation, averaged over the phase.
+        Vec3<S> sum_b = Vec3<S>::Zero();
+        for (std::size_t i = begin; i < begin + window; ++i) {
+          sum_b += kin::relative_rotation(frames[i][ImuId::kB].q_gs, frames[i][ImuId::kC].q_gs) * p.axis;
+        }
+        knees[n_knee++] = {sum_b.normalized(), p.axis, p.eigenvalues(0)};
+      }
+    }
+  }
+  const S cos_limit = std::cos(max_pair_angle_rad);
+  S best = S(0);
+  int best_k = -1;
+  for (int k = 0; k < n_knee; ++k) {
+    for (int h = 0; h < n_hip; ++h) {
+      const S score = knees[k].score * hips[h].score;
+      if (std::abs(knees[k].axis_b.dot(hips[h].axis_b)) >= cos_limit && score > best) {
+        best = score;
+        best_k = k;
+      }
+    }
+  }
+  if (best_k < 0) {
+    return false;
+  }
+  // Keep the sign convention of estimate_knee_axis: the largest component of axis_b positive.
+  Vec3<S> axis_b = knees[best_k].axis_b;
+  Vec3<S> axis_c = knees[best_k].axis_c;
+  Eigen::Index largest = 0;
+  axis_b.cwiseAbs().maxCoeff(&largest);
+  if (axis_b(largest) < S(0)) {
+    axis_b = -axis_b;
+    axis_c = -axis_c;
+  }
+  knee->axis_b = axis_b;
+  knee->axis_c = axis_c;
+  return true;
+}
+
 template <typename S>
 [[nodiscard]] HipAxis<S> estimate_hip_flexion_axis(Span<const KinFrame<S>> frames, S rate_hz,
                                                    const Vec3<S>& knee_axis_b, bool has_orientation,

@@ -2,11 +2,13 @@
 // uncertainty, excitation and a status that never calls an unobservable or unconverged result ok.
 #pragma once
 
+#include <array>
 #include <cmath>
 #include <cstdint>
 #include <limits>
 
 #include "legcal/axes/axes.hpp"
+#include "legcal/calib/extended.hpp"
 #include "legcal/calib/problems.hpp"
 #include "legcal/models/hinge.hpp"
 #include "legcal/observability/observability.hpp"
@@ -90,6 +92,9 @@ struct CalibOptions {
   bool coupled_from_initial = false;
   int max_iterations = 100;
   S robust_scale_sigmas = S(2);  ///< Huber knee at this many residual sigmas (auto)
+  /// auto: estimate accelerometer biases and each joint's slowly varying relative-orientation error together
+  /// with the lever arms (calib/extended.hpp). Off: auto is (13) with the Huber loss only.
+  bool sensor_error_model = true;
 };
 
 template <typename S>
@@ -105,6 +110,7 @@ struct CalibResult {
   bool hip_axis_estimated = false;
   bool hip_axis_from_isolation = false;
   bool knee_axis_estimated = false;
+  bool knee_axis_from_isolation = false;  ///< 3-DOF knee: flexion axis from an axis-isolation phase
   S knee_hinge_fraction = S(0);
   bool knee_is_hinge = true;
   bool hinge_convention_applied = false;
@@ -116,6 +122,10 @@ struct CalibResult {
   S final_cost = S(0);
   S residual_rms = S(0);  ///< per scalar residual (m/s^2)
   std::uint32_t frames = 0;
+  /// Sensor errors estimated with the lever arms (auto with sensor_error_model; zero otherwise).
+  std::array<Vec3<S>, 3> acc_bias_mps2{Vec3<S>::Zero(), Vec3<S>::Zero(), Vec3<S>::Zero()};
+  S hip_rotation_error_max_rad = S(0);   ///< largest relative-orientation error over the knots, hip pair A-B
+  S knee_rotation_error_max_rad = S(0);  ///< same, knee pair C-B
   obs::Observability<S, 12> observability;
   [[nodiscard]] bool ok() const noexcept { return status == CalibStatus::kOk; }
 };
@@ -191,10 +201,13 @@ template <typename S>
       r.knee_hinge_fraction = total > S(0) ? along / total : S(0);
     }
   } else {
-    const axes::KneeAxis<S> knee = axes::estimate_knee_axis(frames, has_orientation);
+    axes::KneeAxis<S> knee = axes::estimate_knee_axis(frames, has_orientation);
     if (knee.status != axes::AxisStatus::kOk) {
       r.status = CalibStatus::kAxisEstimationFailed;
       return r;
+    }
+    if (has_orientation && knee.hinge_fraction < opt.hinge_fraction_threshold) {
+      r.knee_axis_from_isolation = axes::refine_knee_axis_from_isolation(frames, rate_hz, &knee);
     }
     r.knee_axis_b = knee.axis_b;
     r.knee_axis_c = knee.axis_c;
@@ -309,6 +322,35 @@ template <typename S>
         r.final_cost = summary.final_cost + offset;
         const S data_cost = std::max(problem.compressed_data_cost(x) + offset, S(0));
         r.residual_rms = std::sqrt(S(2) * data_cost / S(rows));
+        h = lm.normal_equations().jtj();
+      } else if (opt.sensor_error_model) {
+        using Ext = ExtendedRelativeProblem<S>;
+        using Layout = typename Ext::Layout;
+        ExtendedConfig<S> ec;
+        ec.data_sigma_mps2 = sigma_a;
+        ec.hinge_prior_weight = pc.hinge_prior_weight;
+        ec.knee_axis_b = r.knee_axis_b;
+        ec.knee_axis_c = r.knee_axis_c;
+        VecN<S, Ext::N> xe = VecN<S, Ext::N>::Zero();
+        xe.template head<12>() = x;
+        solver::LevenbergMarquardt<S, Ext::N> lme(so);
+        const auto summary = lme.solve(Ext(frames, ec), xe);
+        x = xe.template head<12>();
+        for (int q = 0; q < 3; ++q) {
+          r.acc_bias_mps2[static_cast<std::size_t>(q)] = xe.template segment<3>(Layout::kBias + 3 * q);
+        }
+        for (int k = 0; k < kDefaultRotationKnots; ++k) {
+          r.hip_rotation_error_max_rad =
+              std::max(r.hip_rotation_error_max_rad, xe.template segment<3>(Layout::kRotHip + 3 * k).norm());
+          r.knee_rotation_error_max_rad =
+              std::max(r.knee_rotation_error_max_rad, xe.template segment<3>(Layout::kRotKnee + 3 * k).norm());
+        }
+        r.solver_status = summary.status;
+        r.iterations = summary.iterations;
+        r.initial_cost = summary.initial_cost;
+        r.final_cost = summary.final_cost;
+        r.residual_rms = std::sqrt(S(2) * summary.final_cost / S(summary.residual_count));
+        h = marginal_information<S, 12, Ext::N>(lme.normal_equations().jtj());
       } else {
         const auto summary = lm.solve(RelativeProblem<S>(frames, pc), x);
         r.solver_status = summary.status;
@@ -316,8 +358,8 @@ template <typename S>
         r.initial_cost = summary.initial_cost;
         r.final_cost = summary.final_cost;
         r.residual_rms = std::sqrt(S(2) * summary.final_cost / S(summary.residual_count));
+        h = lm.normal_equations().jtj();
       }
-      h = lm.normal_equations().jtj();
     }
   }
 

@@ -13,6 +13,7 @@
 #pragma once
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdint>
 #include <limits>
@@ -147,6 +148,44 @@ class NormalEquations {
   void add_exact(const VecN<S, M>& r) noexcept {
     accumulate<M>(r, nullptr, false);
   }
+  /// A robustified block whose Jacobian is zero outside the distinct columns `cols`; j holds those columns in that
+  /// order. The same sums as add() with the dense Jacobian, at O(M^2) per block instead of O(N^2): problems with
+  /// many nuisance parameters touch only a few per sample (calib/extended.hpp).
+  template <int M, std::size_t C>
+  void add_sparse(const VecN<S, M>& r, const Eigen::Matrix<S, M, static_cast<int>(C)>& j,
+                  const std::array<int, C>& cols) noexcept {
+    constexpr int kCols = static_cast<int>(C);
+    const S s = r.squaredNorm();
+    if (!std::isfinite(s)) {
+      finite_ = false;
+      return;
+    }
+    const LossValue<S> lv = evaluate_loss(loss_, loss_scale_, s);
+    chunk_cost_ += S(0.5) * lv.rho;
+    count_ += static_cast<std::uint32_t>(M);
+    if (wants_jacobian_) {
+      if (!j.allFinite()) {
+        finite_ = false;
+        return;
+      }
+      const MatN<S, kCols> h = lv.weight * (j.transpose() * j);
+      const VecN<S, kCols> g = lv.weight * (j.transpose() * r);
+      for (int a = 0; a < kCols; ++a) {
+        const int ra = cols[static_cast<std::size_t>(a)];
+        chunk_jtr_(ra) += g(a);
+        for (int b = 0; b < kCols; ++b) {
+          const int cb = cols[static_cast<std::size_t>(b)];
+          if (ra <= cb) {  // only the upper triangle is accumulated
+            chunk_jtj_(ra, cb) += h(a, b);
+          }
+        }
+      }
+    }
+    if (++in_chunk_ == kChunk) {
+      fold_chunk();
+    }
+  }
+
   /// Scalar residual convenience (Seel's model has one residual per sample).
   void add_scalar(S r, const Eigen::Matrix<S, 1, N>& j) noexcept { add<1>(VecN<S, 1>(r), j); }
   void add_scalar(S r) noexcept { add<1>(VecN<S, 1>(r)); }

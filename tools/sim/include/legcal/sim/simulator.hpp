@@ -35,6 +35,23 @@ struct NoiseConfig {
   double mag_noise_ut = 0.0;
   double ori_tilt_rw_deg_sqrt_s = 0.0;  ///< orientation output: random walk of the tilt error, per IMU
   double ori_heading_offset_deg = 0.0;  ///< orientation output: constant heading error per IMU, N(0, value)
+  /// Magnetic-disturbance episodes (a ferromagnetic object near one IMU): per IMU this many episodes of
+  /// mag_disturbance_duration_s at random times, each adding a field of mag_disturbance_ut (random direction,
+  /// fixed in G) to that IMU's magnetometer. A 9D filter is pulled by it: the orientation output's heading error
+  /// ramps to +-mag_disturbance_heading_deg over the episode and decays afterwards (time constant 10 s).
+  int mag_disturbance_episodes = 0;
+  double mag_disturbance_duration_s = 5.0;
+  double mag_disturbance_ut = 0.0;
+  double mag_disturbance_heading_deg = 0.0;
+};
+
+/// One magnetic-disturbance episode of one IMU (see NoiseConfig).
+struct MagDisturbance {
+  int imu = 0;  ///< 0 = A, 1 = B, 2 = C
+  double t0_s = 0.0;
+  double t1_s = 0.0;
+  std::array<double, 3> field_G_ut{};  ///< added field, global frame
+  double heading_peak_deg = 0.0;       ///< signed heading error of the orientation output at t1
 };
 
 /// Consumer MEMS IMU (InvenSense ICM-20948 datasheet figures) sampled at `rate_hz`; see the .cpp for sources.
@@ -84,6 +101,7 @@ struct Truth {
   std::array<std::array<double, 4>, io::kImuCount> mount_quat_wxyz{};    ///< R_segment_IMU
   double main_motion_start_s = 0.0;                                      ///< end of the isolation phase (0 without one)
   std::vector<IsolationWindow> isolation;
+  std::vector<MagDisturbance> mag_disturbances;
 };
 
 /// Exact kinematic state of one IMU. omega/alpha are in the IMU frame; p, v, a in G.

@@ -1,0 +1,24 @@
+// Statistics and acceptance targets over the results JSON of `legcal eval`.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+namespace legcal::eval {
+
+/// p-th percentile (0-100) with linear interpolation between closest ranks; NaN for an empty sample.
+[[nodiscard]] double percentile(std::vector<double> v, double p);
+
+struct TargetCheck {
+  std::string what;
+  std::string measured;
+  std::string required;
+  bool pass = false;
+};
+
+/// The acceptance targets, evaluated on measured results (the same table report.md shows).
+[[nodiscard]] std::vector<TargetCheck> check_targets(const nlohmann::ordered_json& results);
+
+}  // namespace legcal::eval

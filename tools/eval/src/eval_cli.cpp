@@ -1,0 +1,127 @@
+// `legcal eval`: runs the experiments with a progress bar, writes the report, prints the targets.
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <memory>
+#include <mutex>
+#include <stdexcept>
+#include <string>
+
+#include <CLI/CLI.hpp>
+#include <unistd.h>
+
+#include "legcal/eval/eval.hpp"
+#include "legcal/eval/report.hpp"
+
+namespace legcal::eval {
+namespace {
+
+struct EvalArgs {
+  bool quick = false;
+  int configurations = 100;
+  std::uint64_t seed = 1;
+  unsigned threads = 0;
+  bool no_plots = false;
+  bool check = false;
+  std::string out;
+};
+
+/// One line redrawn in place on a terminal; a line per 10 % otherwise, so CI logs stay short.
+class ProgressBar {
+ public:
+  ProgressBar() : tty_(isatty(fileno(stderr)) != 0), start_(std::chrono::steady_clock::now()) {}
+  void update(std::size_t done, std::size_t total, const std::string& what) {
+    const std::lock_guard<std::mutex> lock(mutex_);
+    const double frac = static_cast<double>(done) / static_cast<double>(total);
+    const double elapsed_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
+    const double eta_s = done > 0 ? elapsed_s * (1.0 - frac) / frac : 0.0;
+    if (tty_) {
+      constexpr int kWidth = 30;
+      const int fill = static_cast<int>(frac * kWidth);
+      std::fprintf(stderr, "\r[%.*s%*s] %3.0f%% %zu/%zu  %5.1f s, eta %5.1f s  %-32s", fill,
+                   "##############################", kWidth - fill, "", 100.0 * frac, done, total, elapsed_s, eta_s,
+                   what.c_str());
+      if (done == total) {
+        std::fprintf(stderr, "\n");
+      }
+    } else {
+      const auto decile = static_cast<int>(frac * 10.0);
+      if (decile > last_decile_) {
+        last_decile_ = decile;
+        std::fprintf(stderr, "legcal eval: %3.0f%% (%zu/%zu jobs, %.1f s)\n", 100.0 * frac, done, total, elapsed_s);
+      }
+    }
+    std::fflush(stderr);
+  }
+
+ private:
+  bool tty_;
+  std::chrono::steady_clock::time_point start_;
+  std::mutex mutex_;
+  int last_decile_ = 0;
+};
+
+int run_eval(const EvalArgs& a) {
+  Options o;
+  o.configurations = a.configurations;
+  o.fig4_mountings = 10;
+  o.fig6_initials = 100;
+  if (a.quick) {
+    o = quick_options(o);
+  }
+  o.seed = a.seed;
+  o.threads = a.threads;
+  o.plots = !a.no_plots;
+  o.out_dir = a.out;
+  std::error_code ec;
+  std::filesystem::create_directories(a.out, ec);
+  if (ec) {
+    std::fprintf(stderr, "legcal eval: cannot create '%s': %s\n", a.out.c_str(), ec.message().c_str());
+    return 2;
+  }
+  auto bar = std::make_shared<ProgressBar>();
+  o.progress = [bar](std::size_t d, std::size_t t, const std::string& w) { bar->update(d, t, w); };
+  nlohmann::ordered_json res;
+  try {
+    res = run_all(o);
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "\nlegcal eval: %s\n", e.what());
+    return 2;
+  }
+  const std::string err = write_report(res, o);
+  if (!err.empty()) {
+    std::fprintf(stderr, "legcal eval: %s\n", err.c_str());
+    return 2;
+  }
+  bool all = true;
+  std::printf("targets (issue 3):\n");
+  for (const TargetCheck& t : check_targets(res)) {
+    std::printf("  %-4s %s: %s (required %s)\n", t.pass ? "pass" : "FAIL", t.what.c_str(), t.measured.c_str(),
+                t.required.c_str());
+    all = all && t.pass;
+  }
+  std::printf("report: %s/report.md (%.1f s)\n", a.out.c_str(), res["meta"]["elapsed_s"].get<double>());
+  return a.check && !all ? 3 : 0;
+}
+
+}  // namespace
+
+void add_eval_command(CLI::App& app) {
+  auto args = std::make_shared<EvalArgs>();
+  CLI::App* cmd = app.add_subcommand(
+      "eval",
+      "Reproduce the paper's simulation experiments (Table 1, Figs. 4-6) for the paper's pipeline and legcal's; "
+      "write report.md, results.json and PNG box plots");
+  cmd->add_flag("--quick", args->quick, "Small subset (4 configurations per type, 40 s windows): for tests");
+  cmd->add_option("--configurations", args->configurations, "IMU-to-body configurations per motion type (Fig. 5)")
+      ->check(CLI::Range(1, 10000))
+      ->capture_default_str();
+  cmd->add_option("--seed", args->seed, "Base seed of every simulated configuration")->capture_default_str();
+  cmd->add_option("--threads", args->threads, "Worker threads (0 = one per core)")->capture_default_str();
+  cmd->add_flag("--no-plots", args->no_plots, "Skip the gnuplot figures");
+  cmd->add_flag("--check", args->check, "Exit with status 3 when an acceptance target fails");
+  cmd->add_option("--out", args->out, "Output directory (created if missing)")->required();
+  cmd->callback([args]() { std::exit(run_eval(*args)); });
+}
+
+}  // namespace legcal::eval
