@@ -9,3 +9,7 @@ gtest_discover_tests(legcal_unit_tests DISCOVERY_TIMEOUT 60)
 add_executable(legcal_nomalloc_test nomalloc_test.cpp)
 target_link_libraries(legcal_nomalloc_test PRIVATE legcal_host_calib legcal_sim legcal_warnings)
 add_test(NAME nomalloc.solver_preprocess_calibrate COMMAND legcal_nomalloc_test)
+
+# The protocol tests compare against committed golden bytes (tests/data/proto_golden.txt).
+set_source_files_properties(common_proto_test.cpp PROPERTIES
+  COMPILE_DEFINITIONS "LEGCAL_TEST_DATA_DIR=\"${PROJECT_SOURCE_DIR}/tests/data\"")
