@@ -1,5 +1,6 @@
-// Proves that the solver, the preprocessing and the whole calibration pipeline of common/ never touch the heap:
-// every allocation aborts while the guard is armed. Inputs are made (with allocation) before arming.
+// Proves that the solver, the preprocessing, the whole calibration pipeline and the protocol codecs of common/
+// never touch the heap: every allocation aborts while the guard is armed. Inputs are made (with allocation)
+// before arming.
 #include <cstdio>
 #include <cstdlib>
 #include <new>
@@ -8,6 +9,9 @@
 #include "legcal/calib/calibrate.hpp"
 #include "legcal/calib/preprocess.hpp"
 #include "legcal/host/calibration.hpp"
+#include "legcal/proto/can.hpp"
+#include "legcal/proto/hid.hpp"
+#include "legcal/proto/record.hpp"
 #include "legcal/sim/simulator.hpp"
 
 namespace {
@@ -56,6 +60,50 @@ void* operator new[](std::size_t size) {
 }
 #endif
 
+// Every codec of common/proto once: frame, HID reports, CAN segmentation and reassembly, recording records.
+// Returns the number of failures.
+int run_codecs() {
+  using namespace legcal;
+  using namespace legcal::proto;
+  int failures = 0;
+  SampleFrame s;
+  s.sample_seq = 5;
+  s.imu[1].acc_mps2 = {1.0F, 2.0F, 9.81F};
+  std::array<std::uint8_t, kMaxFrameSize> frame{};
+  const auto n = encode_frame(s, 1, Span<std::uint8_t>(frame));
+  failures += n ? 0 : 1;
+  if (!n) {
+    return failures;
+  }
+  const Span<const std::uint8_t> f(frame.data(), *n);
+  int decoded = 0;
+  std::array<std::uint8_t, 4 * kHidReportSize> reports{};
+  const auto nr = encode_hid_reports(kHidReportIdIn, f, Span<std::uint8_t>(reports));
+  HidReportDecoder hid(kHidReportIdIn);
+  for (std::size_t r = 0; nr && r < *nr; ++r) {
+    (void)hid.feed_report(Span<const std::uint8_t>(reports.data() + r * kHidReportSize, kHidReportSize),
+                          [&](const PacketView& p) { decoded += decode<SampleFrame>(p) ? 1 : 0; });
+  }
+  CanReassembler<8> can;
+  for (const CanFormat fmt : {CanFormat::kClassic, CanFormat::kFd}) {
+    auto seg =
+        CanSegmenter::make(f.subspan(kSyncSize, f.size() - kSyncSize),
+                           make_can_id(CanPriority::kSample, fmt == CanFormat::kFd ? 4 : 3, Direction::kToHost), fmt);
+    CanFrame cf;
+    while (seg && seg->next(&cf)) {
+      can.push(cf, [&](const CanPacket& p) { decoded += decode<SampleFrame>(p.packet) ? 1 : 0; });
+    }
+  }
+  std::array<std::uint8_t, kMaxRecordSize> rec{};
+  const auto nrec = encode_record(7, f, Span<std::uint8_t>(rec));
+  if (nrec) {
+    (void)scan_records(Span<const std::uint8_t>(rec.data(), *nrec),
+                       [&](const RecordView& r) { decoded += parse_frame(r.frame) ? 1 : 0; });
+  }
+  failures += decoded == 4 ? 0 : 1;
+  return failures;
+}
+
 int main() {
   using namespace legcal;
   sim::SimConfig c;
@@ -95,9 +143,10 @@ int main() {
   }
   const auto n10 = calib::preprocess<float>(in, window->rate_hz, pp_decimate, out_span);
   failures += n10 ? 0 : 1;
+  failures += run_codecs();
   g_armed = false;
 
-  std::printf("no-heap run: preprocess + calibrate (auto, coupled, seel-corrected) + decimation: %s\n",
+  std::printf("no-heap run: preprocess + calibrate (auto, coupled, seel-corrected) + decimation + proto codecs: %s\n",
               failures == 0 ? "ok" : "FAILED");
 #if defined(__SANITIZE_ADDRESS__)
   (void)kHooks;
