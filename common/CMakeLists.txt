@@ -20,6 +20,8 @@ foreach(header IN LISTS LEGCAL_COMMON_HEADERS)
   file(CONFIGURE OUTPUT ${src} CONTENT "#include \"${rel}\"\n#include \"${rel}\"\n")
   list(APPEND _selfcontained_sources ${src})
 endforeach()
+# Template bodies are only checked where instantiated: selfcheck/ instantiates the protocol codecs.
+list(APPEND _selfcontained_sources ${CMAKE_CURRENT_SOURCE_DIR}/selfcheck/proto_codecs.cpp)
 add_library(legcal_common_selfcontained OBJECT ${_selfcontained_sources})
 target_link_libraries(legcal_common_selfcontained PRIVATE legcal_common legcal_embedded_warnings)
 set_target_properties(legcal_common_selfcontained PROPERTIES EXCLUDE_FROM_ALL $<NOT:$<BOOL:${CMAKE_CROSSCOMPILING}>>)
