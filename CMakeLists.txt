@@ -15,6 +15,7 @@ endif()
 option(LEGCAL_HOST "Build host parts: CLI, tools, tests, benchmarks" ${_legcal_host_default})
 option(LEGCAL_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 option(LEGCAL_BENCH "Build benchmarks (Google Benchmark, Ceres comparison)" ON)
+option(LEGCAL_FUZZ "Build the libFuzzer targets of tests/fuzz (clang; the fuzz preset)" OFF)
 
 find_program(LEGCAL_CCACHE ccache)
 if(LEGCAL_CCACHE)
@@ -27,6 +28,11 @@ include(tools/cmake/LegcalWarnings.cmake)
 if(LEGCAL_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer)
   add_link_options(-fsanitize=address,undefined)
+endif()
+
+# Coverage instrumentation everywhere, so libFuzzer sees inside host/io too; only the fuzz targets link its main.
+if(LEGCAL_FUZZ)
+  add_compile_options(-fsanitize=fuzzer-no-link)
 endif()
 
 add_subdirectory(common)

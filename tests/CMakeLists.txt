@@ -7,3 +7,14 @@ add_test(NAME cli.simulate_calibrate COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/sim
 # The Cortex-M4F test image (built by the cortex-m4f preset) under QEMU; skipped when that build is absent.
 add_test(NAME target.qemu_image COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/run_target_image.sh)
 set_tests_properties(target.qemu_image PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300)
+
+# libFuzzer targets: built by the fuzz preset (clang); the debug build runs each for a bounded time (20 s by
+# default, LEGCAL_FUZZ_SECONDS) when build/fuzz has them (LEGCAL_FUZZ_BUILD), else the tests report a skip.
+if(LEGCAL_FUZZ)
+  add_subdirectory(fuzz)
+else()
+  foreach(t IN ITEMS fuzz_hid_report fuzz_can_reassembly fuzz_recording_reader fuzz_csv_reader)
+    add_test(NAME fuzz.${t} COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/run_fuzz.sh ${t})
+    set_tests_properties(fuzz.${t} PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 180)
+  endforeach()
+endif()

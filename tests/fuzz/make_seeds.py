@@ -1,0 +1,67 @@
+#!/usr/bin/env python3
+"""Writes the seed corpora of tests/fuzz/corpus/<target>/ from tests/data/proto_golden.txt (valid inputs in each
+target's input format; the fuzzers mutate from there). Rerun after the golden file changes."""
+import os
+import struct
+
+ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+golden = {}
+for line in open(os.path.join(ROOT, "tests/data/proto_golden.txt")):
+    if line.startswith("#") or not line.strip():
+        continue
+    k, v = line.split()
+    golden[k] = bytes.fromhex(v)
+
+
+def write(target, name, data):
+    d = os.path.join(ROOT, "tests/fuzz/corpus", target)
+    os.makedirs(d, exist_ok=True)
+    with open(os.path.join(d, name), "wb") as f:
+        f.write(data)
+
+
+def hid_input(reports):
+    return b"".join(bytes([64]) + reports[i:i + 64] for i in range(0, len(reports), 64))
+
+
+def frame_reports(fr, rid=1):
+    out = b""
+    for i in range(0, len(fr), 62):
+        part = fr[i:i + 62]
+        out += bytes([rid, len(part)]) + part + bytes(62 - len(part))
+    return out
+
+
+write("fuzz_hid_report", "sample", hid_input(golden["hid_sample"]))
+frames = [v for k, v in golden.items() if k.startswith("frame_")]
+write("fuzz_hid_report", "all_messages", hid_input(b"".join(frame_reports(f) for f in frames)))
+write("fuzz_hid_report", "wrong_id", hid_input(golden["hid_set_config"]))
+
+
+def can_input(train, fd):
+    out, pos = b"", 0
+    while pos < len(train):
+        cid, n = struct.unpack_from("<HB", train, pos)
+        out += struct.pack("<HBB", cid, 1 if fd else 0, n) + train[pos + 3:pos + 3 + n]
+        pos += 3 + n
+    return out
+
+
+write("fuzz_can_reassembly", "classic_sample", can_input(golden["can_classic_sample_node5"], False))
+write("fuzz_can_reassembly", "fd_sample", can_input(golden["can_fd_sample_node5"], True))
+write("fuzz_can_reassembly", "classic_ack", can_input(golden["can_classic_ack_node5"], False))
+write("fuzz_can_reassembly", "fd_set_lever_arms", can_input(golden["can_fd_set_lever_arms_node63"], True))
+mixed = can_input(golden["can_classic_ack_node5"], False) + can_input(golden["can_fd_sample_node5"], True)
+write("fuzz_can_reassembly", "mixed", mixed)
+
+rec = golden["rec_header"] + golden["rec_record_sample"] * 3
+write("fuzz_recording_reader", "three_samples", rec)
+write("fuzz_recording_reader", "truncated_tail", rec[:-40])
+write("fuzz_recording_reader", "header_only", golden["rec_header"])
+
+header = "t," + ",".join(f"A_{g}_{a}" for g in ("acc", "gyr") for a in "xyz")
+quat = ",".join(f"B_{g}_{a}" for g in ("acc", "gyr") for a in "xyz") + ",B_quat_w,B_quat_x,B_quat_y,B_quat_z"
+write("fuzz_csv_reader", "a_only", (f"# seed\n{header}\n0,0,0,9.81,0.1,0.2,0.3\n0.01,0.1,0,9.8,0.1,0.2,0.3\n").encode())
+write("fuzz_csv_reader", "b_quat",
+      (f"t,{quat}\n0,1,2,3,4,5,6,1,0,0,0\n0.5,1,2,3,4,5,6,0.70710678,0.70710678,0,0\n").encode())
+write("fuzz_csv_reader", "bad_row", (f"{header}\n0,0,0,9.81,0.1,0.2\n").encode())

@@ -1,0 +1,31 @@
+#!/usr/bin/env bash
+# ctest wrapper: runs one libFuzzer target for a bounded time on a scratch copy of its committed seed corpus, and
+# prints the executions reached. Skips (77) when the fuzz preset was not built (tools/run test builds it).
+# usage: run_fuzz.sh TARGET [SECONDS]
+set -u
+target="$1"
+seconds="${2:-${LEGCAL_FUZZ_SECONDS:-20}}"
+root="$(cd "$(dirname "$0")/../.." && pwd)"
+build="${LEGCAL_FUZZ_BUILD:-$root/build/fuzz}"
+bin="$build/tests/fuzz/$target"
+if [ ! -x "$bin" ]; then
+  echo "$bin not built: build the fuzz preset first (tools/run test does)"
+  exit 77
+fi
+seeds="$root/tests/fuzz/corpus/$target"
+work="$(mktemp -d)"
+trap 'rm -rf "$work"' EXIT
+# New inputs go to the scratch directory (first argument); the committed seeds are only read.
+"$bin" -max_total_time="$seconds" -timeout=10 -rss_limit_mb=1024 -print_final_stats=1 \
+  -artifact_prefix="$work/" "$work" "$seeds" >"$work/log" 2>&1
+rc=$?
+execs="$(grep -o 'stat::number_of_executed_units: *[0-9]*' "$work/log" | grep -o '[0-9]*$')"
+if [ "$rc" -ne 0 ]; then
+  tail -n 60 "$work/log"
+  for a in "$work"/crash-* "$work"/leak-* "$work"/timeout-* "$work"/oom-*; do
+    [ -f "$a" ] && { echo "reproducer ($a):"; od -An -tx1 "$a" | head -n 20; }
+  done
+  echo "$target: FAILED after ${execs:-?} executions (exit $rc)"
+  exit 1
+fi
+echo "$target: ${execs:-?} executions in ${seconds} s, no finding"
