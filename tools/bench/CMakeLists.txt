@@ -8,3 +8,7 @@ target_link_libraries(legcal_solver_bench
   PRIVATE legcal_host_calib legcal_sim Ceres::ceres benchmark::benchmark legcal_warnings)
 # Ceres, glog and gflags live under /usr/include, a system directory, so their headers do not trip -Werror; the
 # imported targets' include directories are SYSTEM as well should they ever point elsewhere.
+
+# legcal_proto_bench: encode/decode throughput of the wire protocol (common/proto) and the link budget table.
+add_executable(legcal_proto_bench proto_bench.cpp)
+target_link_libraries(legcal_proto_bench PRIVATE legcal::common benchmark::benchmark legcal_warnings)
