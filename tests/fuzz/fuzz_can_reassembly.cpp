@@ -6,6 +6,8 @@
 #include "fuzz_common.hpp"
 #include "legcal/proto/can.hpp"
 
+// libFuzzer's entry point has this name.
+// NOLINTNEXTLINE(readability-identifier-naming)
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   using namespace legcal::proto;
   CanReassembler<3> re;

@@ -6,6 +6,8 @@
 
 #include "legcal/io/csv.hpp"
 
+// libFuzzer's entry point has this name.
+// NOLINTNEXTLINE(readability-identifier-naming)
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   std::istringstream in(std::string(reinterpret_cast<const char*>(data), size));
   const auto rec = legcal::io::read_csv(in);

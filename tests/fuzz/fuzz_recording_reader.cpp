@@ -6,6 +6,8 @@
 #include "fuzz_common.hpp"
 #include "legcal/io/rec_file.hpp"
 
+// libFuzzer's entry point has this name.
+// NOLINTNEXTLINE(readability-identifier-naming)
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   const auto rec = legcal::io::parse_rec(legcal::Span<const std::uint8_t>(data, size));
   if (!rec) {

@@ -30,7 +30,7 @@ Span<const std::uint8_t> view(const Bytes& b) {
 }
 
 const std::map<std::string, Bytes>& golden() {
-  static const std::map<std::string, Bytes> g = [] {
+  static const std::map<std::string, Bytes> kGolden = [] {
     std::map<std::string, Bytes> out;
     std::ifstream in(LEGCAL_TEST_DATA_DIR "/proto_golden.txt");
     std::string line;
@@ -50,7 +50,7 @@ const std::map<std::string, Bytes>& golden() {
     }
     return out;
   }();
-  return g;
+  return kGolden;
 }
 
 const Bytes& gold(const std::string& name) {
@@ -255,7 +255,7 @@ TEST(ProtoGolden, HidAndCanTrainsMatch) {
   const auto nr = encode_hid_reports(kHidReportIdIn, view(frame), Span<std::uint8_t>(reports));
   ASSERT_TRUE(nr.has_value());
   EXPECT_EQ(*nr, 2U);
-  EXPECT_EQ(Bytes(reports.begin(), reports.begin() + 2 * 64), gold("hid_sample"));
+  EXPECT_EQ(Bytes(reports.begin(), reports.begin() + 2 * std::ptrdiff_t{64}), gold("hid_sample"));
   const Bytes cfg = gold("frame_set_config");
   const auto nc = encode_hid_reports(kHidReportIdOut, view(cfg), Span<std::uint8_t>(reports));
   ASSERT_TRUE(nc.has_value());

@@ -32,7 +32,7 @@ SampleFrame make_sample(std::uint32_t i) {
   return s;
 }
 
-void BM_EncodeSampleFrame(benchmark::State& state) {
+void bm_encode_sample_frame(benchmark::State& state) {
   std::array<std::uint8_t, kMaxFrameSize> buf{};
   const SampleFrame s = make_sample(1);
   std::uint8_t seq = 0;
@@ -43,9 +43,9 @@ void BM_EncodeSampleFrame(benchmark::State& state) {
   }
   state.SetItemsProcessed(state.iterations());
 }
-BENCHMARK(BM_EncodeSampleFrame);
+BENCHMARK(bm_encode_sample_frame);
 
-void BM_DecodeSampleFrame(benchmark::State& state) {
+void bm_decode_sample_frame(benchmark::State& state) {
   std::array<std::uint8_t, kMaxFrameSize> buf{};
   const std::size_t n = *encode_frame(make_sample(1), 0, Span<std::uint8_t>(buf));
   for (auto _ : state) {
@@ -55,10 +55,10 @@ void BM_DecodeSampleFrame(benchmark::State& state) {
   }
   state.SetItemsProcessed(state.iterations());
 }
-BENCHMARK(BM_DecodeSampleFrame);
+BENCHMARK(bm_decode_sample_frame);
 
 // Whole receive path on USB-HID: two reports into the stream decoder, then the SampleFrame decode.
-void BM_HidReceiveSampleFrame(benchmark::State& state) {
+void bm_hid_receive_sample_frame(benchmark::State& state) {
   constexpr std::size_t kFrames = 256;
   std::vector<std::uint8_t> reports;
   for (std::uint32_t i = 0; i < kFrames; ++i) {
@@ -81,9 +81,9 @@ void BM_HidReceiveSampleFrame(benchmark::State& state) {
   benchmark::DoNotOptimize(got);
   state.SetItemsProcessed(static_cast<std::int64_t>(state.iterations()) * static_cast<std::int64_t>(kFrames));
 }
-BENCHMARK(BM_HidReceiveSampleFrame);
+BENCHMARK(bm_hid_receive_sample_frame);
 
-void BM_CanSendSampleFrame(benchmark::State& state) {
+void bm_can_send_sample_frame(benchmark::State& state) {
   const auto fmt = static_cast<CanFormat>(state.range(0));
   const SampleFrame s = make_sample(1);
   std::array<std::uint8_t, kMaxPacketSize> pkt{};
@@ -99,10 +99,10 @@ void BM_CanSendSampleFrame(benchmark::State& state) {
   }
   state.SetItemsProcessed(state.iterations());
 }
-BENCHMARK(BM_CanSendSampleFrame)->Arg(0)->Arg(1)->ArgName("fd");
+BENCHMARK(bm_can_send_sample_frame)->Arg(0)->Arg(1)->ArgName("fd");
 
 // Reassembly of three hubs' interleaved trains, then the SampleFrame decode.
-void BM_CanReceiveSampleFrame(benchmark::State& state) {
+void bm_can_receive_sample_frame(benchmark::State& state) {
   const auto fmt = static_cast<CanFormat>(state.range(0));
   constexpr std::uint32_t kPerNode = 64;
   std::vector<CanFrame> bus;
@@ -139,7 +139,7 @@ void BM_CanReceiveSampleFrame(benchmark::State& state) {
   benchmark::DoNotOptimize(got);
   state.SetItemsProcessed(static_cast<std::int64_t>(state.iterations()) * 3 * kPerNode);
 }
-BENCHMARK(BM_CanReceiveSampleFrame)->Arg(0)->Arg(1)->ArgName("fd");
+BENCHMARK(bm_can_receive_sample_frame)->Arg(0)->Arg(1)->ArgName("fd");
 
 void print_link_budget() {
   std::array<std::uint8_t, kMaxFrameSize> f{};

@@ -17,6 +17,8 @@
 // once. The packet's own CRC-16 catches what the per-frame CAN CRC cannot (a segment of another packet, a
 // reassembly bug). The receiver reassembles per identifier (priority, node, direction), so frames of several hubs
 // and of several priority classes may interleave freely; a sender never interleaves two packets on one identifier.
+// On CAN a sender keeps one packet seq counter per identifier (each priority class of each hub is a stream of its
+// own, as its frames queue separately), so gaps and duplicates are counted per identifier.
 //
 // Bus load of a SampleFrame (112-byte packet) for 3 IMUs, arithmetic below (frame_bits_*):
 //   classic CAN 1 Mbit/s: 16 frames of 8 bytes, 111 bits each without stuffing, 135 worst-case stuffed:
