@@ -7,6 +7,7 @@
 #include <cstring>
 #include <fstream>
 #include <map>
+#include <random>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -564,6 +565,54 @@ TEST(ProtoSeq, WideCounterRestartIsReanchored) {
   EXPECT_EQ(t.push(3), SeqVerdict::kInOrder);
 }
 
+// A long stream damaged at random (fixed seed): bytes flipped, garbage inserted, stretches dropped. Whatever the
+// decoder delivers must be one of the frames sent, byte for byte, and every frame left intact must come through.
+TEST(ProtoStream, RandomDamageNeverYieldsAFrameThatWasNotSent) {
+  std::mt19937 rng(12345);
+  std::vector<Bytes> sent;
+  Bytes stream;
+  std::vector<bool> intact;
+  for (int i = 0; i < 400; ++i) {
+    SampleFrame s = golden_sample();
+    s.sample_seq = static_cast<std::uint32_t>(i);
+    Bytes f = frame_of(s, static_cast<std::uint8_t>(i));
+    sent.push_back(f);
+    const auto what = rng() % 8;
+    if (what == 0) {
+      f[rng() % f.size()] ^= static_cast<std::uint8_t>(1U << (rng() % 8));
+    } else if (what == 1) {
+      f.erase(f.begin() + static_cast<std::ptrdiff_t>(rng() % f.size()), f.end());
+    } else if (what == 2) {
+      Bytes junk(rng() % 40);
+      for (auto& b : junk) {
+        b = static_cast<std::uint8_t>(rng() % 3 == 0 ? kSync0 : rng());
+      }
+      stream.insert(stream.end(), junk.begin(), junk.end());
+    }
+    intact.push_back(what >= 2);
+    stream.insert(stream.end(), f.begin(), f.end());
+  }
+  StreamDecoder dec;
+  std::vector<bool> got(sent.size(), false);
+  dec.feed(view(stream), [&](const PacketView& p) {
+    const auto s = decode<SampleFrame>(p);
+    ASSERT_TRUE(s.has_value());
+    ASSERT_LT(s->sample_seq, sent.size());
+    const Bytes& want = sent[s->sample_seq];
+    EXPECT_EQ(Bytes(p.payload.begin(), p.payload.end()), Bytes(want.begin() + 6, want.end() - 2));
+    got[s->sample_seq] = true;
+  });
+  std::size_t intact_count = 0;
+  for (std::size_t i = 0; i < sent.size(); ++i) {
+    intact_count += intact[i] ? 1U : 0U;
+    if (intact[i]) {
+      EXPECT_TRUE(got[i]) << "intact frame " << i << " was lost";
+    }
+  }
+  EXPECT_GT(intact_count, 250U);
+  EXPECT_EQ(dec.stats().packets, static_cast<std::uint32_t>(std::count(got.begin(), got.end(), true)));
+}
+
 // ------------------------------------------------------------------------------------------------------------
 // USB-HID.
 
@@ -743,6 +792,53 @@ TEST(ProtoCan, LostDuplicatedReorderedAndCorruptedSegments) {
   EXPECT_EQ(re.stats().bad_crc, 1U);
   EXPECT_EQ(re.stats().lost_packets, 3U);  // seq 1, 3, 4 never delivered
   EXPECT_GT(re.stats().orphans, 0U);       // the rest of an abandoned train
+}
+
+// Two hubs, frames dropped, repeated and swapped at random (fixed seed): every delivered packet is one that was
+// sent, from the hub that sent it, and every train left untouched is delivered.
+TEST(ProtoCan, RandomDamageNeverYieldsAPacketThatWasNotSent) {
+  std::mt19937 rng(777);
+  for (const CanFormat fmt : {CanFormat::kClassic, CanFormat::kFd}) {
+    std::vector<CanFrame> bus;
+    std::map<std::pair<int, int>, bool> intact;
+    for (int i = 0; i < 150; ++i) {
+      for (const std::uint8_t node : {std::uint8_t{4}, std::uint8_t{9}}) {
+        SampleFrame s = golden_sample();
+        s.sample_seq = static_cast<std::uint32_t>(i);
+        s.imu[0].bus_error_count = node;
+        auto train = segments(packet_of(s, static_cast<std::uint8_t>(i)),
+                              make_can_id(CanPriority::kSample, node, Direction::kToHost), fmt);
+        const auto what = rng() % 6;
+        const std::size_t k = rng() % train.size();
+        if (what == 0) {
+          train.erase(train.begin() + static_cast<std::ptrdiff_t>(k));
+        } else if (what == 1 && train.size() > 1) {
+          std::swap(train[k], train[(k + 1) % train.size()]);
+        } else if (what == 2) {
+          train.insert(train.begin() + static_cast<std::ptrdiff_t>(k), train[k]);  // a repeat: still delivered
+        }
+        intact[{node, i}] = what >= 2 || (what == 1 && train.size() == 1);
+        bus.insert(bus.end(), train.begin(), train.end());
+      }
+    }
+    CanReassembler<4> re;
+    std::map<std::pair<int, int>, int> got;
+    for (const CanFrame& f : bus) {
+      re.push(f, [&](const CanPacket& p) {
+        const auto s = decode<SampleFrame>(p.packet);
+        ASSERT_TRUE(s.has_value());
+        EXPECT_EQ(s->imu[0].bus_error_count, p.from.node_id);
+        EXPECT_EQ(s->sample_seq % 256, p.packet.seq);
+        ++got[{p.from.node_id, static_cast<int>(s->sample_seq)}];
+      });
+    }
+    for (const auto& [key, ok] : intact) {
+      if (ok) {
+        EXPECT_EQ(got[key], 1) << "node " << key.first << " packet " << key.second;
+      }
+      EXPECT_LE(got[key], 1);
+    }
+  }
 }
 
 TEST(ProtoCan, DuplicatePacketsForeignFramesAndBadLengths) {
