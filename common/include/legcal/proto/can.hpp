@@ -220,7 +220,8 @@ struct CanStats {
 };
 
 /// Reassembles packets of up to kSlots senders (identifiers) at once; a further sender takes the slot used least
-/// recently. Fixed memory: kSlots * ~280 bytes.
+/// recently. Fixed memory: kSlots * ~280 bytes. There is no clock here: a packet whose end never comes is dropped
+/// when its sender starts the next one (counted as aborted) or when its slot is taken (evicted).
 template <std::size_t kSlots = 8>
 class CanReassembler {
  public:

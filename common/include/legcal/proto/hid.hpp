@@ -3,7 +3,9 @@
 //   report: report_id u8 | count u8 (1..62) | data (62 bytes, the first count of them used, rest 0)
 //
 // Byte 0 is the report id on the wire and in hidapi's buffers alike (hid_write takes it as the first byte and
-// hid_read returns it first, for devices with numbered reports), so a report is 64 bytes in every API.
+// hid_read returns it first, for devices with numbered reports), so a report is 64 bytes in every API. The
+// descriptor declares 63 data bytes, not 64: with its id a report then fills exactly one 64-byte full-speed
+// packet, where a 65-byte report would take two transactions and halve the report rate.
 // Reports carry the frame byte stream (frame.hpp): a frame longer than 62 bytes continues in the next report, and
 // a frame always starts a new report, so a report lost on the host (hidapi's input queue overflowing) costs the
 // frames it touched and the StreamDecoder resynchronises at the next one.
