@@ -38,8 +38,9 @@ int run_export(const ExportArgs& a) {
     std::fprintf(stderr, "legcal export: %s\n", error.c_str());
     return 1;
   }
-  std::printf("exported %zu samples to %s (lost %zu, dropped %zu, other messages %zu, bad frames %zu)\n", st.samples,
-              a.csv.c_str(), st.lost_samples, st.dropped_samples, st.other_messages, st.bad_frames);
+  std::printf("exported %zu samples to %s (lost %zu, dropped %zu, logs %zu, other messages %zu, bad frames %zu)\n",
+              st.samples, a.csv.c_str(), st.lost_samples, st.dropped_samples, st.log_messages, st.other_messages,
+              st.bad_frames);
   if (rec->scan.truncated_tail_bytes > 0) {
     std::fprintf(stderr, "legcal export: warning: '%s' ends in a truncated record (%zu bytes ignored)\n", a.rec.c_str(),
                  rec->scan.truncated_tail_bytes);

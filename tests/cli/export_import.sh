@@ -18,6 +18,7 @@ rc=0
 grep -q 'exported 2000 samples' "$dir/export.txt" || fail "export summary: $(cat "$dir/export.txt")"
 [ "$(grep -v "^#" "$dir/in.csv" | head -n 1)" = "$(grep -v "^#" "$dir/out.csv" | head -n 1)" ] ||
   fail "exported header differs from the imported one"
+grep -q '^# *legcal simulate' "$dir/out.csv" || fail "the CSV's comments did not survive the round trip"
 "$bin" calibrate --input "$dir/out.csv" --json "$dir/result.json" >/dev/null || fail "calibrate on the export exited $?"
 grep -q '"status": "ok"' "$dir/result.json" || fail "calibration of the exported CSV not ok"
 

@@ -3,6 +3,7 @@
 target's input format; the fuzzers mutate from there). Rerun after the golden file changes."""
 import os
 import struct
+import sys
 
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 golden = {}
@@ -54,7 +55,20 @@ write("fuzz_can_reassembly", "fd_set_lever_arms", can_input(golden["can_fd_set_l
 mixed = can_input(golden["can_classic_ack_node5"], False) + can_input(golden["can_fd_sample_node5"], True)
 write("fuzz_can_reassembly", "mixed", mixed)
 
+sys.dont_write_bytecode = True  # no __pycache__ in tests/data
+sys.path.insert(0, os.path.join(ROOT, "tests/data"))
+from make_proto_golden import crc32c  # noqa: E402
+
+
+def record(t_us, fr):
+    body = struct.pack("<HQ", len(fr), t_us) + fr
+    return b"\x52\xEC" + body + struct.pack("<I", crc32c(body))
+
+
 rec = golden["rec_header"] + golden["rec_record_sample"] * 3
+write("fuzz_recording_reader", "log_event_sample",
+      golden["rec_header"] + record(0, golden["frame_log"]) + record(5, golden["frame_event"]) +
+      golden["rec_record_sample"])
 write("fuzz_recording_reader", "three_samples", rec)
 write("fuzz_recording_reader", "truncated_tail", rec[:-40])
 write("fuzz_recording_reader", "header_only", golden["rec_header"])

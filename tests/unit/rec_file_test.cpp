@@ -121,6 +121,7 @@ TEST_F(RecFileTest, ExportOrdersBySampleTimeDropsRepeatsAndCountsGaps) {
 
 Recording small_csv() {
   Recording r;
+  r.comments = {"legcal simulate: type 0, seed 3", std::string(120, 'x')};
   r.has_imu = {true, true, true};
   r.has_mag = {true, false, false};
   r.has_quat = {true, true, false};
@@ -155,6 +156,7 @@ TEST_F(RecFileTest, ImportThenExportGivesTheCsvBackToTheWireResolution) {
   ASSERT_TRUE(rec.has_value()) << rec.error();
   EXPECT_EQ(rec->header.device.sample_rate_hz, 100);
   EXPECT_EQ(rec->header.start_unix_us, 7U);
+  ASSERT_EQ(rec->frames.size(), 52U);  // 2 comments as Log messages, 50 samples
   EXPECT_EQ(rec->frames.front().host_rx_us, 0U);
   EXPECT_EQ(rec->frames.back().host_rx_us, 490000U);
   ExportStats est;
@@ -164,6 +166,10 @@ TEST_F(RecFileTest, ImportThenExportGivesTheCsvBackToTheWireResolution) {
   EXPECT_EQ(out->has_mag, in.has_mag);
   EXPECT_EQ(out->has_quat, in.has_quat);
   EXPECT_EQ(est.lost_samples, 0U);
+  EXPECT_EQ(est.log_messages, 2U);
+  ASSERT_EQ(out->comments.size(), 4U);  // the export's two lines, then the CSV's comments
+  EXPECT_EQ(out->comments[2], "legcal simulate: type 0, seed 3");
+  EXPECT_EQ(out->comments[3], std::string(96, 'x'));  // a Log holds 96 bytes
   for (std::size_t i = 0; i < in.size(); ++i) {
     EXPECT_NEAR(out->t_s[i], in.t_s[i], 0.5e-6);
     for (std::size_t s = 0; s < kImuCount; ++s) {

@@ -128,10 +128,21 @@ Expected<Recording, std::string> rec_to_csv(const RecFile& rec, ExportStats* sta
     return fail("the recording's DeviceInfo names no IMU");
   }
   std::vector<proto::SampleFrame> samples;
+  std::vector<std::string> logs;
   for (const StoredFrame& f : rec.frames) {
     const auto p = proto::parse_frame(Span<const std::uint8_t>(f.frame.data(), f.frame.size()));
     if (!p) {
       ++st.bad_frames;
+      continue;
+    }
+    if (p->id == proto::MsgId::kLog) {
+      const auto log = proto::decode<proto::Log>(*p);
+      if (log) {
+        logs.emplace_back(log->text.data(), log->text_len);
+        ++st.log_messages;
+      } else {
+        ++st.bad_frames;
+      }
       continue;
     }
     if (p->id != proto::MsgId::kSampleFrame) {
@@ -201,6 +212,8 @@ Expected<Recording, std::string> rec_to_csv(const RecFile& rec, ExportStats* sta
                 static_cast<unsigned long long>(rec.header.start_unix_us), st.samples, st.lost_samples,
                 rec.scan.truncated_tail_bytes);
   out.comments.emplace_back(buf);
+  // Log texts (a CSV's own comments after `legcal import`) follow, so provenance survives a round trip.
+  out.comments.insert(out.comments.end(), logs.begin(), logs.end());
   if (stats != nullptr) {
     *stats = st;
   }
@@ -265,6 +278,20 @@ bool csv_to_rec_file(const Recording& csv, const std::string& path, std::uint64_
       return false;
     }
     std::array<std::uint8_t, proto::kMaxFrameSize> frame{};
+    std::uint8_t link_seq = 0;
+    // The CSV's comments travel as Log messages before the samples (cut to the Log's 96 bytes each).
+    for (const std::string& c : csv.comments) {
+      proto::Log log;
+      log.hub_time_us = t_us[0];
+      log.text_len = static_cast<std::uint8_t>(std::min(c.size(), proto::kMaxLogText));
+      std::copy(c.begin(), c.begin() + log.text_len, log.text.begin());
+      const auto n = proto::encode_frame(log, link_seq++, Span<std::uint8_t>(frame));
+      if (!n || !w.append(0, Span<const std::uint8_t>(frame.data(), *n), error)) {
+        set(error, "cannot write a comment as a Log message");
+        std::remove(tmp.c_str());
+        return false;
+      }
+    }
     for (std::size_t i = 0; i < csv.size(); ++i) {
       proto::SampleFrame s;
       s.sample_seq = static_cast<std::uint32_t>(i);
@@ -287,7 +314,7 @@ bool csv_to_rec_file(const Recording& csv, const std::string& path, std::uint64_
         m.flags = static_cast<std::uint8_t>(proto::kImuPresent | (csv.has_mag[k] ? proto::kImuMagValid : 0U) |
                                             (csv.has_quat[k] ? proto::kImuFusionValid : 0U));
       }
-      const auto n = proto::encode_frame(s, static_cast<std::uint8_t>(i & 0xFFU), Span<std::uint8_t>(frame));
+      const auto n = proto::encode_frame(s, link_seq++, Span<std::uint8_t>(frame));
       if (!n) {
         set(error, std::string("cannot encode sample: ") + proto::to_string(n.error()));
         std::remove(tmp.c_str());

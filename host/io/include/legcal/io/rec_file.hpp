@@ -54,12 +54,14 @@ struct ExportStats {
   std::size_t lost_samples = 0;        ///< sample_seq gaps
   std::size_t dropped_samples = 0;     ///< repeated or non-increasing sample times (dropped)
   std::size_t absent_imu_samples = 0;  ///< samples where an IMU of the device reported no data (written as 0)
-  std::size_t other_messages = 0;      ///< frames that are not SampleFrames
+  std::size_t log_messages = 0;        ///< Log messages (their texts become comments)
+  std::size_t other_messages = 0;      ///< frames that are neither SampleFrames nor Logs
   std::size_t bad_frames = 0;          ///< records whose frame does not parse (CRC-16 or unknown version)
 };
 
 /// The SampleFrames of a recording as a CSV recording: t = hub sample time in seconds, groups from DeviceInfo
-/// (an IMU with chip kNone is left out, mag and quat columns follow its capability bits).
+/// (an IMU with chip kNone is left out, mag and quat columns follow its capability bits); Log texts become
+/// comments after two lines describing the device and the recording.
 [[nodiscard]] Expected<Recording, std::string> rec_to_csv(const RecFile& rec, ExportStats* stats);
 
 struct ImportStats {
@@ -69,7 +71,8 @@ struct ImportStats {
 };
 
 /// A CSV recording as the recording a hub would have produced (what the replay fake plays): DeviceInfo from the
-/// columns present and the median sample step, one SampleFrame per row, host receive time = sample time. Values are
+/// columns present and the median sample step, the CSV's comments as Log messages, then one SampleFrame per row,
+/// host receive time = sample time. Values are
 /// quantised to the wire's fixed point (messages.hpp). Fails if path exists; written to path.tmp, then renamed.
 [[nodiscard]] bool csv_to_rec_file(const Recording& csv, const std::string& path, std::uint64_t start_unix_us,
                                    ImportStats* stats, std::string* error);
