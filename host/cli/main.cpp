@@ -11,6 +11,8 @@ int main(int argc, char** argv) {
   legcal::cli::add_compare_command(app);
   legcal::sim::add_simulate_command(app);
   legcal::eval::add_eval_command(app);
+  legcal::cli::add_export_command(app);
+  legcal::cli::add_import_command(app);
   CLI11_PARSE(app, argc, argv);
   return 0;
 }
