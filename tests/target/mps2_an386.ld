@@ -14,8 +14,10 @@ MEMORY
   RAM   (rwx) : ORIGIN = 0x20000000, LENGTH = 4M
 }
 
-/* One stack (MSP) only: main and the handlers. Painted at reset; the image reports its high-water mark. */
-__stack_size = 64K;
+/* One stack (MSP) only: main and the handlers. Painted at reset; the image reports its high-water mark and fails
+ * when it reaches the end. The default calibration (auto with the sensor-error model: a 51-parameter LM, two
+ * 51 x 51 float accumulators with their chunk sums plus the damped system) needs about 80 KB of it. */
+__stack_size = 128K;
 
 SECTIONS
 {

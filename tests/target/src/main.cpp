@@ -305,12 +305,11 @@ int main() {
   test_lm_exponential();
   test_savitzky_golay();
   test_pipeline();
-  Line()
-      .str("legcal-target: stack high-water ")
-      .u32(static_cast<std::uint32_t>(legcal::target::stack_high_water_bytes()))
-      .str(" of ")
-      .u32(static_cast<std::uint32_t>(legcal::target::stack_size_bytes()))
-      .str(" bytes");
+  const auto high_water = static_cast<std::uint32_t>(legcal::target::stack_high_water_bytes());
+  const auto stack_size = static_cast<std::uint32_t>(legcal::target::stack_size_bytes());
+  Line().str("legcal-target: stack high-water ").u32(high_water).str(" of ").u32(stack_size).str(" bytes");
+  // Paint gone to the very bottom means the stack ran into .bss below it: every result above is suspect.
+  report(high_water + 1024U <= stack_size, "stack: high-water mark at least 1 KB below the stack's end");
   Line().str("legcal-target: ").u32(g_passed).str(" passed, ").u32(g_failed).str(" failed");
   return g_failed == 0 && g_passed > 0 ? 0 : 1;
 }
