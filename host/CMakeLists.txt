@@ -6,5 +6,6 @@ add_library(legcal_host_io STATIC io/src/csv.cpp)
 target_include_directories(legcal_host_io PUBLIC io/include)
 target_link_libraries(legcal_host_io PUBLIC legcal::common PRIVATE legcal_warnings)
 
+add_subdirectory(fusion)
 add_subdirectory(calib)
 add_subdirectory(cli)
