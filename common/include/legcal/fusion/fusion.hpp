@@ -11,8 +11,8 @@
 // towards magnetic north (ENU: x east, y north, z up) unless the field's norm or dip says it is disturbed; a
 // field that stays consistent while the sensor moves is accepted as the new reference.
 //
-// Every filter here is a first-order stage in update form, y += a (x - y): with a ~ 1e-3 per sample it keeps
-// float precision, where a direct-form biquad at this ratio of cut-off to rate would need double.
+// Filters are in update form (y += a (x - y), or its second-order state-variable analogue): with a ~ 1e-3 per
+// sample they keep float precision, where a direct-form biquad at this ratio of cut-off to rate would need double.
 #pragma once
 
 #include <cmath>
@@ -41,8 +41,9 @@ enum class FusionError : std::uint8_t {
 /// Filter parameters. One default set serves every recording (BROAD: README table); times in seconds.
 template <typename S>
 struct Params {
-  /// Inclination correction: time constant of the low-pass applied to the accelerometer in frame I (two
-  /// first-order stages of tau/2 each). Longer rejects more motion acceleration, shorter follows gyro drift faster.
+  /// Inclination correction: time constant of the low-pass applied to the accelerometer in frame I (second
+  /// order, damping 1/sqrt(2), natural frequency sqrt(2)/tau). Longer rejects more motion acceleration, shorter
+  /// follows gyro drift faster.
   S tau_acc_s = S(3);
   /// Heading correction towards magnetic north (first-order time constant).
   S tau_mag_s = S(9);
@@ -52,9 +53,9 @@ struct Params {
   bool mag_disturbance_rejection = true;
 
   S bias_sigma_init_deg_s = S(0.5);     ///< prior 1-sigma of each bias component
-  S bias_forgetting_time_s = S(100);    ///< time for an unobserved bias variance to grow back to the prior
+  S bias_forgetting_time_s = S(1000);   ///< time for an unobserved bias variance to grow back to the prior
   S bias_vertical_forgetting = S(1e-4);  ///< relative growth of the variance about the vertical (not observable)
-  S bias_sigma_motion_deg_s = S(0.1);   ///< measurement noise of the motion update (inclination correction rate)
+  S bias_sigma_motion_deg_s = S(0.05);  ///< noise of the inclination correction rate averaged over tau_acc_s
   S bias_sigma_rest_deg_s = S(0.03);    ///< measurement noise of the rest update (low-passed gyro)
   S bias_clip_deg_s = S(2);             ///< bias estimate is clamped to +-this per axis
 
@@ -84,13 +85,13 @@ struct State {
   Quat<S> q_ei = Quat<S>::Identity();  ///< tilt correction: I -> inclination-corrected frame E
   S heading_rad = S(0);                ///< rotation about +z from E to the global frame (9D only)
 
-  Vec3<S> acc_i_lp1 = Vec3<S>::Zero();  ///< acc in I, first and second low-pass stage
-  Vec3<S> acc_i_lp2 = Vec3<S>::Zero();
-  Mat3<S> r_is_lp1 = Mat3<S>::Zero();   ///< R_IS through the same filter as acc: the bias update's model
-  Mat3<S> r_is_lp2 = Mat3<S>::Zero();
-  Vec3<S> rb_i_lp1 = Vec3<S>::Zero();   ///< R_IS * bias through the same filter
-  Vec3<S> rb_i_lp2 = Vec3<S>::Zero();
-  std::uint32_t acc_count = 0;          ///< acc samples used (running mean until the low-pass takes over)
+  Vec3<S> acc_i_lp = Vec3<S>::Zero();  ///< acc in I, low-passed (m/s^2), and its rate (m/s^3): filter state
+  Vec3<S> acc_i_lp_rate = Vec3<S>::Zero();
+  Mat3<S> r_is_lp = Mat3<S>::Zero();  ///< R_IS through the same filter as acc: the bias update's model
+  Mat3<S> r_is_lp_rate = Mat3<S>::Zero();
+  Vec3<S> rb_i_lp = Vec3<S>::Zero();  ///< R_IS * bias through the same filter (rad/s)
+  Vec3<S> rb_i_lp_rate = Vec3<S>::Zero();
+  std::uint32_t acc_count = 0;  ///< acc samples used
 
   Vec3<S> bias_rad_s = Vec3<S>::Zero();
   Mat3<S> bias_p = Mat3<S>::Zero();  ///< bias covariance, (rad/s)^2
@@ -164,7 +165,9 @@ class OrientationFilter {
     f.params_ = params;
     f.dt_s_ = sample_period_s;
     const S dt = sample_period_s;
-    f.a_acc_ = gain(dt, params.tau_acc_s / S(2));
+    const S w_acc = std::sqrt(S(2)) / params.tau_acc_s;
+    f.lp_a1_ = w_acc * w_acc * dt;
+    f.lp_a2_ = std::sqrt(S(2)) * w_acc * dt;
     f.k_mag_ = gain(dt, params.tau_mag_s);
     f.a_rest_ = gain(dt, params.rest_filter_tau_s);
     f.a_mag_lp_ = gain(dt, params.mag_filter_tau_s);
@@ -174,7 +177,10 @@ class OrientationFilter {
     f.q_bias_ = f.p_init_ * dt / params.bias_forgetting_time_s;
     const S sm = deg(params.bias_sigma_motion_deg_s);
     const S sr = deg(params.bias_sigma_rest_deg_s);
-    f.r_motion_ = sm * sm;
+    // The correction rate is not white: it is smooth over about tau_acc, so one sample carries only dt/tau_acc of
+    // an independent measurement. Scaling its variance accordingly keeps the gain (and the result) independent of
+    // the sample rate and stops the bias from chasing slow motion accelerations.
+    f.r_motion_ = sm * sm * (params.tau_acc_s / dt);
     f.r_rest_ = sr * sr;
     f.bias_clip_rad_s_ = deg(params.bias_clip_deg_s);
     f.rest_th_gyr2_ = square(deg(params.rest_th_gyr_deg_s));
@@ -198,8 +204,10 @@ class OrientationFilter {
       return make_unexpected(FusionError::kNonFiniteInput);
     }
     update_rest(gyr_rad_s, acc_mps2);
-    integrate_gyro(gyr_rad_s);
+    // acc and gyro of one sample are taken at the same instant: the acc is compared with the orientation at that
+    // instant, then the gyro carries it to the next one. The output is the orientation at the end of the interval.
     correct_inclination(acc_mps2);
+    integrate_gyro(gyr_rad_s);
     state_.elapsed_s += dt_s_;
     return {};
   }
@@ -268,6 +276,13 @@ class OrientationFilter {
     return mean > a ? mean : a;
   }
 
+  /// Second-order low-pass step, semi-implicit Euler: y_rate += w^2 dt (x - y) - 2 zeta w dt y_rate; y += dt y_rate.
+  template <typename V>
+  void lowpass2(V* y, V* y_rate, const V& x) const noexcept {
+    *y_rate += lp_a1_ * (x - *y) - lp_a2_ * *y_rate;
+    *y += dt_s_ * *y_rate;
+  }
+
   void integrate_gyro(const Vec3<S>& gyr_rad_s) noexcept {
     const Vec3<S> w = gyr_rad_s - state_.bias_rad_s;
     const S angle = w.norm() * dt_s_;
@@ -287,17 +302,18 @@ class OrientationFilter {
     const Mat3<S> r_is = s.q_is.toRotationMatrix();
     const Vec3<S> acc_i = r_is * acc_mps2;
     const Vec3<S> rb_i = r_is * s.bias_rad_s;
+    if (s.acc_count == 0) {
+      s.acc_i_lp = acc_i;  // start from the first sample, not from zero: no start-up transient at rest
+      s.r_is_lp = r_is;
+      s.rb_i_lp = rb_i;
+    }
     ++s.acc_count;
-    const S a = startup_gain(a_acc_, s.acc_count);
-    s.acc_i_lp1 += a * (acc_i - s.acc_i_lp1);
-    s.acc_i_lp2 += a * (s.acc_i_lp1 - s.acc_i_lp2);
-    s.r_is_lp1 += a * (r_is - s.r_is_lp1);
-    s.r_is_lp2 += a * (s.r_is_lp1 - s.r_is_lp2);
-    s.rb_i_lp1 += a * (rb_i - s.rb_i_lp1);
-    s.rb_i_lp2 += a * (s.rb_i_lp1 - s.rb_i_lp2);
+    lowpass2(&s.acc_i_lp, &s.acc_i_lp_rate, acc_i);
+    lowpass2(&s.r_is_lp, &s.r_is_lp_rate, r_is);
+    lowpass2(&s.rb_i_lp, &s.rb_i_lp_rate, rb_i);
 
     // Rotate the filtered gravity onto +z with the shortest (horizontal-axis) rotation.
-    const Vec3<S> g_e = (s.q_ei * s.acc_i_lp2).normalized();
+    const Vec3<S> g_e = (s.q_ei * s.acc_i_lp).normalized();
     const S c = g_e.z();
     const Vec3<S> axis_sin(g_e.y(), -g_e.x(), S(0));  // g_e x e_z, |.| = sin(angle)
     const S sin_a = axis_sin.norm();
@@ -323,8 +339,8 @@ class OrientationFilter {
   void update_bias_motion(const Vec3<S>& corr_rate_e) noexcept {
     State<S>& s = state_;
     const Mat3<S> r_ei = s.q_ei.toRotationMatrix();
-    const Eigen::Matrix<S, 2, 3> h = (r_ei * s.r_is_lp2).template topRows<2>();
-    const Eigen::Matrix<S, 2, 1> z = (r_ei * s.rb_i_lp2 - corr_rate_e).template head<2>();
+    const Eigen::Matrix<S, 2, 3> h = (r_ei * s.r_is_lp).template topRows<2>();
+    const Eigen::Matrix<S, 2, 1> z = (r_ei * s.rb_i_lp - corr_rate_e).template head<2>();
     const Eigen::Matrix<S, 3, 2> ph = s.bias_p * h.transpose();
     Eigen::Matrix<S, 2, 2> sm = h * ph;
     sm(0, 0) += r_motion_;
@@ -501,7 +517,8 @@ class OrientationFilter {
   State<S> state_{};
   S dt_s_ = S(0);
   // Per-sample constants derived from params and the period in make(), so update() needs no exp().
-  S a_acc_ = S(0);
+  S lp_a1_ = S(0);
+  S lp_a2_ = S(0);
   S k_mag_ = S(0);
   S a_rest_ = S(0);
   S a_mag_lp_ = S(0);
