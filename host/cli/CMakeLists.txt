@@ -1,4 +1,6 @@
-add_executable(legcal main.cpp calibrate_command.cpp compare_command.cpp)
-target_link_libraries(legcal PRIVATE legcal_host_calib legcal_sim CLI11::CLI11 nlohmann_json::nlohmann_json
+add_executable(legcal main.cpp calibrate_command.cpp compare_command.cpp fuse_command.cpp bench_command.cpp)
+target_link_libraries(legcal PRIVATE legcal_host_calib legcal_host_fusion legcal_sim CLI11::CLI11 nlohmann_json::nlohmann_json
                       legcal_warnings)
 target_include_directories(legcal PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+# `legcal bench fusion` looks for BROAD beside the repository by default (../shared/data/broad).
+target_compile_definitions(legcal PRIVATE LEGCAL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

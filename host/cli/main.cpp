@@ -8,6 +8,8 @@ int main(int argc, char** argv) {
   app.require_subcommand(1);
   legcal::cli::add_calibrate_command(app);
   legcal::cli::add_compare_command(app);
+  legcal::cli::add_fuse_command(app);
+  legcal::cli::add_bench_command(app);
   legcal::sim::add_simulate_command(app);
   CLI11_PARSE(app, argc, argv);
   return 0;

@@ -78,7 +78,8 @@ nlohmann::ordered_json result_to_json(const PipelineResult<double>& p, const Pip
                  {"solver_frames", r.frames},
                  {"solver_rate_hz", p.solver_rate_hz},
                  {"differentiator", differentiator_name(options.preprocess.differentiator)},
-                 {"sg_window_s", options.preprocess.sg_window_s}};
+                 {"sg_window_s", options.preprocess.sg_window_s},
+                 {"orientation_source", p.orientation_fused ? "fusion_9d" : "recording"}};
   return j;
 }
 
@@ -90,6 +91,9 @@ std::string result_summary(const PipelineResult<double>& p) {
                 calib::to_string(r.method), calib::to_string(r.status), solver::to_string(r.solver_status),
                 r.iterations, r.residual_rms);
   s << buf;
+  if (p.orientation_fused) {
+    s << "  orientations: computed by the 9D fusion (the recording has none)\n";
+  }
   const struct {
     const char* name;
     const Vec3<double>& l;

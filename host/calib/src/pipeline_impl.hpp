@@ -7,6 +7,7 @@
 #include <cstdio>
 
 #include "legcal/host/calibration.hpp"
+#include "legcal/host/fuse.hpp"
 
 namespace legcal::host {
 
@@ -59,7 +60,18 @@ Expected<FrameWindow<S>, std::string> to_frames(const io::Recording& rec) {
 
 template <typename S>
 Expected<PipelineResult<S>, std::string> run_pipeline(const io::Recording& rec, const PipelineOptions<S>& options) {
-  auto window = to_frames<S>(rec);
+  const bool fuse = options.fuse_missing_orientation && rec.has_imu == std::array<bool, io::kImuCount>{true, true, true} &&
+                    rec.has_quat == std::array<bool, io::kImuCount>{} &&
+                    rec.has_mag == std::array<bool, io::kImuCount>{true, true, true};
+  io::Recording fused;
+  if (fuse) {
+    fused = rec;
+    const auto report = fuse_recording(&fused, FusionMode::k9d, options.fusion);
+    if (!report) {
+      return make_unexpected("orientation fusion: " + report.error());
+    }
+  }
+  auto window = to_frames<S>(fuse ? fused : rec);
   if (!window) {
     return make_unexpected(window.error());
   }
@@ -74,6 +86,7 @@ Expected<PipelineResult<S>, std::string> run_pipeline(const io::Recording& rec, 
   out.input_rate_hz = window->rate_hz;
   out.solver_rate_hz = options.preprocess.output_rate_hz > S(0) ? options.preprocess.output_rate_hz : window->rate_hz;
   out.input_frames = window->frames.size();
+  out.orientation_fused = fuse;
   out.result = calib::calibrate<S>(Span<const KinFrame<S>>(pre.data(), pre.size()), out.solver_rate_hz,
                                    window->has_orientation, options.calib);
   return out;

@@ -8,6 +8,7 @@
 
 #include "legcal/calib/calibrate.hpp"
 #include "legcal/calib/preprocess.hpp"
+#include "legcal/fusion/fusion.hpp"
 #include "legcal/io/recording.hpp"
 
 namespace legcal::host {
@@ -28,6 +29,11 @@ template <typename S>
 struct PipelineOptions {
   calib::PreprocessOptions<S> preprocess;
   calib::CalibOptions<S> calib;
+  /// A recording without any quaternion columns but with mag for A, B and C gets its orientations from the hub's
+  /// 9D filter (common/fusion), so the orientation-based methods can run. 6D is not used: each IMU's heading
+  /// would start at its own zero, and relative orientations would be wrong by those offsets.
+  bool fuse_missing_orientation = true;
+  fusion::Params<float> fusion;
 };
 
 template <typename S>
@@ -36,6 +42,7 @@ struct PipelineResult {
   S input_rate_hz = S(0);
   S solver_rate_hz = S(0);
   std::size_t input_frames = 0;
+  bool orientation_fused = false;  ///< orientations came from fuse_recording, not from the recording
 };
 
 /// to_frames + preprocess + calibrate. Errors are input problems; a solved-but-not-ok calibration is a result.
