@@ -23,8 +23,8 @@ rc=0
 grep -q 'bad.csv:6:' "$dir/err.txt" || fail "error does not name line 6: $(cat "$dir/err.txt")"
 [ ! -e "$dir/bad.json" ] || fail "a result file was written for bad input"
 
-# A method that needs orientations on a recording without them.
-"$bin" simulate --type 0 --seed 3 --duration 20 --no-orientation --out "$dir/noq.csv" --truth "$dir/t2.json" >/dev/null
+# A method that needs orientations on a recording without them (and without mag, so they cannot be fused).
+"$bin" simulate --type 0 --seed 3 --duration 20 --no-orientation --no-mag --out "$dir/noq.csv" --truth "$dir/t2.json" >/dev/null
 rc=0
 "$bin" calibrate --input "$dir/noq.csv" --method relative 2>"$dir/err2.txt" || rc=$?
 [ "$rc" -eq 1 ] || fail "relative without orientation exited $rc"

@@ -9,3 +9,5 @@ gtest_discover_tests(legcal_unit_tests DISCOVERY_TIMEOUT 60)
 add_executable(legcal_nomalloc_test nomalloc_test.cpp)
 target_link_libraries(legcal_nomalloc_test PRIVATE legcal_host_calib legcal_sim legcal_warnings)
 add_test(NAME nomalloc.solver_preprocess_calibrate COMMAND legcal_nomalloc_test)
+# Small committed fixtures (tests/data), found by absolute path whatever the working directory of the test run.
+target_compile_definitions(legcal_unit_tests PRIVATE LEGCAL_TEST_DATA_DIR="${PROJECT_SOURCE_DIR}/tests/data")

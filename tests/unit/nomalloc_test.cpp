@@ -7,6 +7,7 @@
 
 #include "legcal/calib/calibrate.hpp"
 #include "legcal/calib/preprocess.hpp"
+#include "legcal/fusion/fusion.hpp"
 #include "legcal/host/calibration.hpp"
 #include "legcal/sim/simulator.hpp"
 
@@ -95,9 +96,29 @@ int main() {
   }
   const auto n10 = calib::preprocess<float>(in, window->rate_hz, pp_decimate, out_span);
   failures += n10 ? 0 : 1;
+  // Orientation filter: construction, a 9D and a 6D update loop over every IMU's samples, snapshot and replay.
+  for (std::size_t s = 0; s < kImuCount; ++s) {
+    auto filter = fusion::OrientationFilter<float>::make(fusion::Params<float>{}, 1.0F / window->rate_hz);
+    if (!filter) {
+      ++failures;
+      continue;
+    }
+    for (std::size_t i = 0; i < window->frames.size(); ++i) {
+      const ImuKin<float>& k = window->frames[i].imu[s];
+      const Vec3<float> mag = k.q_gs.conjugate() * Vec3<float>(0.0F, 20.0F, -44.0F);
+      failures += filter->update(k.gyr_rad_s, k.acc_mps2, mag) ? 0 : 1;
+    }
+    const fusion::State<float> snapshot = filter->state();
+    for (std::size_t i = 0; i < window->frames.size(); ++i) {
+      const ImuKin<float>& k = window->frames[i].imu[s];
+      failures += filter->update(k.gyr_rad_s, k.acc_mps2) ? 0 : 1;
+    }
+    filter->set_state(snapshot);
+    failures += filter->quat_9d().coeffs().allFinite() && filter->valid() ? 0 : 1;
+  }
   g_armed = false;
 
-  std::printf("no-heap run: preprocess + calibrate (auto, coupled, seel-corrected) + decimation: %s\n",
+  std::printf("no-heap run: preprocess + calibrate (auto, coupled, seel-corrected) + decimation + fusion (9D, 6D): %s\n",
               failures == 0 ? "ok" : "FAILED");
 #if defined(__SANITIZE_ADDRESS__)
   (void)kHooks;

@@ -47,6 +47,8 @@ struct Params {
   S tau_acc_s = S(3);
   /// Heading correction towards magnetic north (first-order time constant).
   S tau_mag_s = S(9);
+  /// Start-up: the acc in I is averaged (plain mean) for this long before the low-pass takes over.
+  S acc_startup_s = S(2);
 
   bool motion_bias_estimation = true;  ///< horizontal bias from the inclination correction while moving
   bool rest_bias_estimation = true;    ///< all three bias components from the gyro mean at rest
@@ -75,7 +77,7 @@ struct Params {
   S mag_rejection_factor = S(2);      ///< gain divisor then; rejection time also decays this much faster
   S mag_ref_tau_s = S(300);           ///< slow adaptation of the reference while undisturbed
 
-  S valid_after_s = S(1);  ///< inclination valid once the acc filter has seen this much time (at least one sample)
+  S valid_after_s = S(2);  ///< inclination valid once the acc filter has seen this much time (at least one sample)
 };
 
 /// Everything that changes per sample, as a plain struct: snapshot it with state(), replay with set_state().
@@ -115,6 +117,7 @@ struct State {
   S mag_rejection_s = S(0);
   std::uint32_t mag_count = 0;  ///< field samples used for heading (running mean until tau_mag takes over)
   bool mag_ref_valid = false;
+  bool mag_tilt_settled = false;  ///< heading mean restarted once the tilt became valid
   bool mag_new_accepted = false;  ///< a new field was accepted once: later ones need mag_new_time_s
   bool mag_disturbed = false;
 
@@ -153,7 +156,7 @@ class OrientationFilter {
         return make_unexpected(FusionError::kBadParams);
       }
     }
-    const S non_negatives[] = {params.bias_vertical_forgetting, params.rest_min_time_s,
+    const S non_negatives[] = {params.acc_startup_s,            params.bias_vertical_forgetting, params.rest_min_time_s,
                                params.mag_min_undisturbed_s,    params.mag_new_min_gyr_deg_s,
                                params.mag_max_rejection_s,      params.valid_after_s};
     for (const S v : non_negatives) {
@@ -168,6 +171,7 @@ class OrientationFilter {
     const S w_acc = std::sqrt(S(2)) / params.tau_acc_s;
     f.lp_a1_ = w_acc * w_acc * dt;
     f.lp_a2_ = std::sqrt(S(2)) * w_acc * dt;
+    f.startup_samples_ = static_cast<std::uint32_t>(params.acc_startup_s / dt + S(0.5));
     f.k_mag_ = gain(dt, params.tau_mag_s);
     f.a_rest_ = gain(dt, params.rest_filter_tau_s);
     f.a_mag_lp_ = gain(dt, params.mag_filter_tau_s);
@@ -302,15 +306,19 @@ class OrientationFilter {
     const Mat3<S> r_is = s.q_is.toRotationMatrix();
     const Vec3<S> acc_i = r_is * acc_mps2;
     const Vec3<S> rb_i = r_is * s.bias_rad_s;
-    if (s.acc_count == 0) {
-      s.acc_i_lp = acc_i;  // start from the first sample, not from zero: no start-up transient at rest
-      s.r_is_lp = r_is;
-      s.rb_i_lp = rb_i;
-    }
     ++s.acc_count;
-    lowpass2(&s.acc_i_lp, &s.acc_i_lp_rate, acc_i);
-    lowpass2(&s.r_is_lp, &s.r_is_lp_rate, r_is);
-    lowpass2(&s.rb_i_lp, &s.rb_i_lp_rate, rb_i);
+    if (s.acc_count <= startup_samples_) {
+      // Start-up: the plain mean of everything seen so far. Started in motion, the first sample may be far from
+      // gravity; the mean forgets it as 1/n, the low-pass only as exp(-t/tau) after a long transient.
+      const S a = S(1) / static_cast<S>(s.acc_count);
+      s.acc_i_lp += a * (acc_i - s.acc_i_lp);
+      s.r_is_lp += a * (r_is - s.r_is_lp);
+      s.rb_i_lp += a * (rb_i - s.rb_i_lp);
+    } else {
+      lowpass2(&s.acc_i_lp, &s.acc_i_lp_rate, acc_i);
+      lowpass2(&s.r_is_lp, &s.r_is_lp_rate, r_is);
+      lowpass2(&s.rb_i_lp, &s.rb_i_lp_rate, rb_i);
+    }
 
     // Rotate the filtered gravity onto +z with the shortest (horizontal-axis) rotation.
     const Vec3<S> g_e = (s.q_ei * s.acc_i_lp).normalized();
@@ -328,7 +336,8 @@ class OrientationFilter {
       s.q_ei = (Quat<S>(S(0), S(1), S(0), S(0)) * s.q_ei).normalized();  // upside down: any horizontal axis
     }
 
-    if (params_.motion_bias_estimation && !s.rest && s.acc_count > 1) {
+    // During start-up the correction rate is the mean settling, not gyro drift: no motion bias update then.
+    if (params_.motion_bias_estimation && !s.rest && s.acc_count > startup_samples_) {
       update_bias_motion(corr_rad / dt_s_);
     }
     grow_bias_covariance();
@@ -430,11 +439,19 @@ class OrientationFilter {
     const Vec3<S> m_e = s.q_ei * (s.q_is * mag_ut);
     const S dip = std::asin(std::fmin(std::fmax(m_e.z() / norm, S(-1)), S(1)));
 
-    S k = S(0);
-    if (params_.mag_disturbance_rejection) {
-      k = disturbance_gain(gyr_rad_s, norm, dip);
+    S k = k_mag_;
+    if (!valid()) {
+      // Tilt not settled yet: heading follows the field, but a reference norm and dip taken now could be far off
+      // (a start in motion), and the mean restarts once the tilt is valid.
+      s.mag_tilt_settled = false;
     } else {
-      k = k_mag_;
+      if (!s.mag_tilt_settled) {
+        s.mag_tilt_settled = true;
+        s.mag_count = 0;
+      }
+      if (params_.mag_disturbance_rejection) {
+        k = disturbance_gain(gyr_rad_s, norm, dip);
+      }
     }
     if (k > S(0)) {
       ++s.mag_count;
@@ -448,7 +465,7 @@ class OrientationFilter {
   /// disturbance) when it does not. Also maintains the reference and the candidate for a new one.
   [[nodiscard]] S disturbance_gain(const Vec3<S>& gyr_rad_s, S norm, S dip) noexcept {
     State<S>& s = state_;
-    if (s.mag_count == 0 && !s.mag_ref_valid) {
+    if (!s.mag_ref_valid) {
       s.mag_norm_lp_ut = norm;
       s.mag_dip_lp_rad = dip;
       s.mag_ref_norm_ut = norm;
@@ -517,6 +534,7 @@ class OrientationFilter {
   State<S> state_{};
   S dt_s_ = S(0);
   // Per-sample constants derived from params and the period in make(), so update() needs no exp().
+  std::uint32_t startup_samples_ = 0;
   S lp_a1_ = S(0);
   S lp_a2_ = S(0);
   S k_mag_ = S(0);
