@@ -76,8 +76,9 @@ int run_bench_fusion(const BenchFusionArgs& a) {
   double ns9 = 0.0;
   double ns6 = 0.0;
   std::size_t samples = 0;
-  std::printf("BROAD (Laidig et al., Data 2021, CC BY 4.0): RMSE in degrees over the movement phases, one default "
-              "parameter set\n");
+  std::printf(
+      "BROAD (Laidig et al., Data 2021, CC BY 4.0): RMSE in degrees over the movement phases, one default "
+      "parameter set\n");
   std::printf("%-46s | %7s %7s %7s | %7s %7s %7s\n", "trial", "9D tot", "head", "incl", "6D tot", "head", "incl");
   for (const std::string& path : *files) {
     const auto trial = host::read_broad_trial(path);
@@ -85,10 +86,10 @@ int run_bench_fusion(const BenchFusionArgs& a) {
       std::fprintf(stderr, "legcal bench fusion: %s\n", trial.error().c_str());
       return 1;
     }
-    const auto e9 = host::broad_errors(host::run_filter(*trial, params, host::FusionMode::k9d),
-                                       trial->opt_quat_wxyz, trial->movement);
-    const auto e6 = host::broad_errors(host::run_filter(*trial, params, host::FusionMode::k6d),
-                                       trial->opt_quat_wxyz, trial->movement);
+    const auto e9 = host::broad_errors(host::run_filter(*trial, params, host::FusionMode::k9d), trial->opt_quat_wxyz,
+                                       trial->movement);
+    const auto e6 = host::broad_errors(host::run_filter(*trial, params, host::FusionMode::k6d), trial->opt_quat_wxyz,
+                                       trial->movement);
     std::printf("%-46s | %7.2f %7.2f %7.2f | %7.2f %7.2f %7.2f\n", trial->name.c_str(), e9.total_deg, e9.heading_deg,
                 e9.inclination_deg, e6.total_deg, e6.heading_deg, e6.inclination_deg);
     for (auto* acc : {&sum9, &sum6}) {
@@ -111,14 +112,17 @@ int run_bench_fusion(const BenchFusionArgs& a) {
     trials.push_back({{"name", trial->name}, {"rate_hz", trial->rate_hz}, {"9d", errors(e9)}, {"6d", errors(e6)}});
   }
   const double n = static_cast<double>(files->size());
-  std::printf("%-46s | %7.2f %7.2f %7.2f | %7.2f %7.2f %7.2f\n", ("average of " + std::to_string(files->size()) +
-                                                                   " trials").c_str(),
-              sum9.total_deg / n, sum9.heading_deg / n, sum9.inclination_deg / n, sum6.total_deg / n,
-              sum6.heading_deg / n, sum6.inclination_deg / n);
+  std::printf("%-46s | %7.2f %7.2f %7.2f | %7.2f %7.2f %7.2f\n",
+              ("average of " + std::to_string(files->size()) + " trials").c_str(), sum9.total_deg / n,
+              sum9.heading_deg / n, sum9.inclination_deg / n, sum6.total_deg / n, sum6.heading_deg / n,
+              sum6.inclination_deg / n);
   const double per9 = ns9 / static_cast<double>(samples);
   const double per6 = ns6 / static_cast<double>(samples);
-  std::printf("cost per update (host, float): 9D %.0f ns, 6D %.0f ns; state %zu B, filter object %zu B per IMU\n",
-              per9, per6, sizeof(fusion::State<float>), sizeof(fusion::OrientationFilter<float>));
+  std::printf(
+      "6D has no heading reference (its heading starts at 0, BROAD's is ENU): only its inclination is "
+      "comparable.\n");
+  std::printf("cost per update (host, float): 9D %.0f ns, 6D %.0f ns; state %zu B, filter object %zu B per IMU\n", per9,
+              per6, sizeof(fusion::State<float>), sizeof(fusion::OrientationFilter<float>));
   if (!a.json.empty()) {
     nlohmann::ordered_json j;
     j["dataset"] = "BROAD (Laidig, Caruso, Cereatti, Seel, Data 6(7) 2021), CC BY 4.0";

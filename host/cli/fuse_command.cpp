@@ -21,8 +21,7 @@ int run_fuse(const FuseArgs& a) {
   auto rec = io::read_csv_file(a.input);
   if (!rec) {
     if (rec.error().line > 0) {
-      std::fprintf(stderr, "legcal fuse: %s:%zu: %s\n", a.input.c_str(), rec.error().line,
-                   rec.error().message.c_str());
+      std::fprintf(stderr, "legcal fuse: %s:%zu: %s\n", a.input.c_str(), rec.error().line, rec.error().message.c_str());
     } else {
       std::fprintf(stderr, "legcal fuse: %s: %s\n", a.input.c_str(), rec.error().message.c_str());
     }
@@ -37,9 +36,9 @@ int run_fuse(const FuseArgs& a) {
     return 1;
   }
   const char* mode_name = mode == host::FusionMode::k9d ? "9d" : "6d";
-  rec->comments.push_back(std::string("legcal fuse --mode ") + mode_name + " (common/fusion defaults, float)" +
-                          (mode == host::FusionMode::k9d ? ": S_quat_* is sensor -> ENU"
-                                                         : ": S_quat_* heading starts at 0"));
+  rec->comments.push_back(
+      std::string("legcal fuse --mode ") + mode_name + " (common/fusion defaults, float)" +
+      (mode == host::FusionMode::k9d ? ": S_quat_* is sensor -> ENU" : ": S_quat_* heading starts at 0"));
   std::string error;
   if (!io::write_csv_file(*rec, a.output, &error)) {
     std::fprintf(stderr, "legcal fuse: %s\n", error.c_str());
@@ -51,11 +50,12 @@ int run_fuse(const FuseArgs& a) {
         continue;
       }
       const Vec3<float> b = report->final_bias_rad_s[s] * (180.0F / 3.14159265F);
-      std::printf("%c: %s, valid after %zu rows, rest seen: %s, mag disturbed rows: %zu, gyro bias [%.3f %.3f %.3f] "
-                  "deg/s\n",
-                  io::kImuLetters[s], mode_name, report->invalid_rows[s], report->any_rest[s] ? "yes" : "no",
-                  report->mag_disturbed_rows[s], static_cast<double>(b.x()), static_cast<double>(b.y()),
-                  static_cast<double>(b.z()));
+      std::printf(
+          "%c: %s, valid after %zu rows, rest seen: %s, mag disturbed rows: %zu, gyro bias [%.3f %.3f %.3f] "
+          "deg/s\n",
+          io::kImuLetters[s], mode_name, report->invalid_rows[s], report->any_rest[s] ? "yes" : "no",
+          report->mag_disturbed_rows[s], static_cast<double>(b.x()), static_cast<double>(b.y()),
+          static_cast<double>(b.z()));
     }
   }
   return 0;

@@ -118,8 +118,9 @@ int main() {
   }
   g_armed = false;
 
-  std::printf("no-heap run: preprocess + calibrate (auto, coupled, seel-corrected) + decimation + fusion (9D, 6D): %s\n",
-              failures == 0 ? "ok" : "FAILED");
+  std::printf(
+      "no-heap run: preprocess + calibrate (auto, coupled, seel-corrected) + decimation + fusion (9D, 6D): %s\n",
+      failures == 0 ? "ok" : "FAILED");
 #if defined(__SANITIZE_ADDRESS__)
   (void)kHooks;
 #endif

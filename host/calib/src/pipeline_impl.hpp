@@ -60,7 +60,8 @@ Expected<FrameWindow<S>, std::string> to_frames(const io::Recording& rec) {
 
 template <typename S>
 Expected<PipelineResult<S>, std::string> run_pipeline(const io::Recording& rec, const PipelineOptions<S>& options) {
-  const bool fuse = options.fuse_missing_orientation && rec.has_imu == std::array<bool, io::kImuCount>{true, true, true} &&
+  const bool fuse = options.fuse_missing_orientation &&
+                    rec.has_imu == std::array<bool, io::kImuCount>{true, true, true} &&
                     rec.has_quat == std::array<bool, io::kImuCount>{} &&
                     rec.has_mag == std::array<bool, io::kImuCount>{true, true, true};
   io::Recording fused;

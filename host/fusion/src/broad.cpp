@@ -1,12 +1,12 @@
 #include "legcal/host/broad.hpp"
 
-#include <matio.h>
-
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <limits>
 #include <memory>
+
+#include <matio.h>
 
 namespace legcal::host {
 
@@ -142,8 +142,7 @@ OrientationErrors broad_errors(const std::vector<std::array<double, 4>>& q_est_w
   constexpr double kDeg = 180.0 / 3.14159265358979323846;
   for (std::size_t i = 0; i < count; ++i) {
     const auto& r = q_ref_wxyz[i];
-    if (!movement[i] || !std::isfinite(r[0]) || !std::isfinite(r[1]) || !std::isfinite(r[2]) ||
-        !std::isfinite(r[3])) {
+    if (!movement[i] || !std::isfinite(r[0]) || !std::isfinite(r[1]) || !std::isfinite(r[2]) || !std::isfinite(r[3])) {
       continue;
     }
     const auto& a = q_est_wxyz[i];

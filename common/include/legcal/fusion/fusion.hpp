@@ -54,28 +54,28 @@ struct Params {
   bool rest_bias_estimation = true;    ///< all three bias components from the gyro mean at rest
   bool mag_disturbance_rejection = true;
 
-  S bias_sigma_init_deg_s = S(0.5);     ///< prior 1-sigma of each bias component
-  S bias_forgetting_time_s = S(1000);   ///< time for an unobserved bias variance to grow back to the prior
+  S bias_sigma_init_deg_s = S(0.5);      ///< prior 1-sigma of each bias component
+  S bias_forgetting_time_s = S(1000);    ///< time for an unobserved bias variance to grow back to the prior
   S bias_vertical_forgetting = S(1e-4);  ///< relative growth of the variance about the vertical (not observable)
-  S bias_sigma_motion_deg_s = S(0.05);  ///< noise of the inclination correction rate averaged over tau_acc_s
-  S bias_sigma_rest_deg_s = S(0.03);    ///< measurement noise of the rest update (low-passed gyro)
-  S bias_clip_deg_s = S(2);             ///< bias estimate is clamped to +-this per axis
+  S bias_sigma_motion_deg_s = S(0.05);   ///< noise of the inclination correction rate averaged over tau_acc_s
+  S bias_sigma_rest_deg_s = S(0.03);     ///< measurement noise of the rest update (low-passed gyro)
+  S bias_clip_deg_s = S(2);              ///< bias estimate is clamped to +-this per axis
 
   S rest_filter_tau_s = S(0.5);  ///< low-pass of gyro/acc and of their squared deviations for rest detection
   S rest_th_gyr_deg_s = S(2);    ///< rest if gyro deviation and gyro mean are below this ...
   S rest_th_acc_mps2 = S(0.5);   ///< ... and the acc deviation is below this ...
   S rest_min_time_s = S(1.5);    ///< ... for at least this long
 
-  S mag_filter_tau_s = S(0.05);       ///< low-pass of field norm and dip before comparing them with the reference
-  S mag_norm_th = S(0.1);             ///< disturbed if |norm - ref| > this fraction of the reference norm ...
-  S mag_dip_th_deg = S(10);           ///< ... or |dip - ref dip| > this
-  S mag_min_undisturbed_s = S(0.5);   ///< a matching field must last this long before heading uses it again
-  S mag_new_time_s = S(20);           ///< a new, consistent field is accepted after this long in motion ...
-  S mag_new_first_time_s = S(5);      ///< ... or this long for the first new field (the start may be disturbed)
-  S mag_new_min_gyr_deg_s = S(20);    ///< "in motion" for accepting a new field
-  S mag_max_rejection_s = S(60);      ///< after this long disturbed, the field is used anyway, with reduced gain
-  S mag_rejection_factor = S(2);      ///< gain divisor then; rejection time also decays this much faster
-  S mag_ref_tau_s = S(300);           ///< slow adaptation of the reference while undisturbed
+  S mag_filter_tau_s = S(0.05);      ///< low-pass of field norm and dip before comparing them with the reference
+  S mag_norm_th = S(0.1);            ///< disturbed if |norm - ref| > this fraction of the reference norm ...
+  S mag_dip_th_deg = S(10);          ///< ... or |dip - ref dip| > this
+  S mag_min_undisturbed_s = S(0.5);  ///< a matching field must last this long before heading uses it again
+  S mag_new_time_s = S(20);          ///< a new, consistent field is accepted after this long in motion ...
+  S mag_new_first_time_s = S(5);     ///< ... or this long for the first new field (the start may be disturbed)
+  S mag_new_min_gyr_deg_s = S(20);   ///< "in motion" for accepting a new field
+  S mag_max_rejection_s = S(60);     ///< after this long disturbed, the field is used anyway, with reduced gain
+  S mag_rejection_factor = S(2);     ///< gain divisor then; rejection time also decays this much faster
+  S mag_ref_tau_s = S(300);          ///< slow adaptation of the reference while undisturbed
 
   S valid_after_s = S(2);  ///< inclination valid once the acc filter has seen this much time (at least one sample)
 };
@@ -130,7 +130,7 @@ template <typename S>
 class OrientationFilter {
  public:
   [[nodiscard]] static Expected<OrientationFilter, FusionError> make(const Params<S>& params,
-                                                                      S sample_period_s) noexcept {
+                                                                     S sample_period_s) noexcept {
     if (!(sample_period_s > S(0)) || !std::isfinite(sample_period_s)) {
       return make_unexpected(FusionError::kBadSamplePeriod);
     }
@@ -156,9 +156,10 @@ class OrientationFilter {
         return make_unexpected(FusionError::kBadParams);
       }
     }
-    const S non_negatives[] = {params.acc_startup_s,            params.bias_vertical_forgetting, params.rest_min_time_s,
-                               params.mag_min_undisturbed_s,    params.mag_new_min_gyr_deg_s,
-                               params.mag_max_rejection_s,      params.valid_after_s};
+    const S non_negatives[] = {params.acc_startup_s,         params.bias_vertical_forgetting,
+                               params.rest_min_time_s,       params.mag_min_undisturbed_s,
+                               params.mag_new_min_gyr_deg_s, params.mag_max_rejection_s,
+                               params.valid_after_s};
     for (const S v : non_negatives) {
       if (!(v >= S(0)) || !std::isfinite(v)) {
         return make_unexpected(FusionError::kBadParams);
@@ -337,17 +338,17 @@ class OrientationFilter {
     }
 
     // During start-up the correction rate is the mean settling, not gyro drift: no motion bias update then.
+    const Mat3<S> r_ei = s.q_ei.toRotationMatrix();
     if (params_.motion_bias_estimation && !s.rest && s.acc_count > startup_samples_) {
-      update_bias_motion(corr_rad / dt_s_);
+      update_bias_motion(r_ei, corr_rad / dt_s_);
     }
-    grow_bias_covariance();
+    grow_bias_covariance(r_ei.row(2) * r_is);
   }
 
   // The correction rate c (frame E) undoes the drift the bias error causes: c = -R_EI R_IS (b - b_hat),
   // horizontal rows only. Both sides seen through the acc filter, so z = LP(R b_hat) - c = LP(R) b.
-  void update_bias_motion(const Vec3<S>& corr_rate_e) noexcept {
+  void update_bias_motion(const Mat3<S>& r_ei, const Vec3<S>& corr_rate_e) noexcept {
     State<S>& s = state_;
-    const Mat3<S> r_ei = s.q_ei.toRotationMatrix();
     const Eigen::Matrix<S, 2, 3> h = (r_ei * s.r_is_lp).template topRows<2>();
     const Eigen::Matrix<S, 2, 1> z = (r_ei * s.rb_i_lp - corr_rate_e).template head<2>();
     const Eigen::Matrix<S, 3, 2> ph = s.bias_p * h.transpose();
@@ -387,14 +388,13 @@ class OrientationFilter {
 
   // Process noise in frame E: full growth about the horizontal axes, a small fraction about the vertical, which
   // no update observes in motion (it would otherwise grow until a rest phase, and pull noise into the bias).
-  void grow_bias_covariance() noexcept {
+  // With u the vertical in sensor coordinates, R_SE diag(q, q, f q) R_ES = q I - (1 - f) q u u^T.
+  void grow_bias_covariance(const Eigen::Matrix<S, 1, 3>& up_in_sensor) noexcept {
     State<S>& s = state_;
-    const Mat3<S> r_se = (s.q_ei * s.q_is).toRotationMatrix().transpose();
-    Vec3<S> q_e(q_bias_, q_bias_, q_bias_ * params_.bias_vertical_forgetting);
-    if (s.rest) {
-      q_e.z() = q_bias_;
+    s.bias_p.diagonal().array() += q_bias_;
+    if (!s.rest) {
+      s.bias_p -= (q_bias_ * (S(1) - params_.bias_vertical_forgetting)) * (up_in_sensor.transpose() * up_in_sensor);
     }
-    s.bias_p += r_se * q_e.asDiagonal() * r_se.transpose();
     for (int i = 0; i < 3; ++i) {
       const S pii = s.bias_p(i, i);
       if (pii > p_init_) {

@@ -13,9 +13,9 @@
 namespace legcal::host {
 
 struct FuseReport {
-  std::array<bool, io::kImuCount> fused{};              ///< IMUs that got S_quat_* columns
+  std::array<bool, io::kImuCount> fused{};                ///< IMUs that got S_quat_* columns
   std::array<std::size_t, io::kImuCount> invalid_rows{};  ///< leading rows before the filter reported valid
-  std::array<bool, io::kImuCount> any_rest{};           ///< the filter saw rest at least once
+  std::array<bool, io::kImuCount> any_rest{};             ///< the filter saw rest at least once
   std::array<std::size_t, io::kImuCount> mag_disturbed_rows{};
   std::array<Vec3<float>, io::kImuCount> final_bias_rad_s{};
   double sample_period_s = 0.0;
