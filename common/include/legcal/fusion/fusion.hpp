@@ -121,7 +121,7 @@ struct State {
   bool mag_new_accepted = false;  ///< a new field was accepted once: later ones need mag_new_time_s
   bool mag_disturbed = false;
 
-  S elapsed_s = S(0);
+  S elapsed_s = S(0);                  ///< time since start or reset, counted up to valid_after_s only
   std::uint32_t rejected_samples = 0;  ///< non-finite inputs skipped
 };
 
@@ -213,7 +213,9 @@ class OrientationFilter {
     // instant, then the gyro carries it to the next one. The output is the orientation at the end of the interval.
     correct_inclination(acc_mps2);
     integrate_gyro(gyr_rad_s);
-    state_.elapsed_s += dt_s_;
+    if (state_.elapsed_s < params_.valid_after_s) {
+      state_.elapsed_s += dt_s_;  // only compared with valid_after_s; a float that kept growing would stall
+    }
     return {};
   }
 
@@ -275,6 +277,10 @@ class OrientationFilter {
     }
     return a;
   }
+  /// Counters run for months on the hub: wrapping to zero would restart the start-up means (and divide by 0).
+  [[nodiscard]] static std::uint32_t saturating_increment(std::uint32_t n) noexcept {
+    return n == UINT32_MAX ? n : n + 1U;
+  }
   /// Running mean for the first samples, then the first-order gain: the start is not biased towards zero.
   [[nodiscard]] static S startup_gain(S a, std::uint32_t count) noexcept {
     const S mean = S(1) / static_cast<S>(count);
@@ -307,7 +313,7 @@ class OrientationFilter {
     const Mat3<S> r_is = s.q_is.toRotationMatrix();
     const Vec3<S> acc_i = r_is * acc_mps2;
     const Vec3<S> rb_i = r_is * s.bias_rad_s;
-    ++s.acc_count;
+    s.acc_count = saturating_increment(s.acc_count);
     if (s.acc_count <= startup_samples_) {
       // Start-up: the plain mean of everything seen so far. Started in motion, the first sample may be far from
       // gravity; the mean forgets it as 1/n, the low-pass only as exp(-t/tau) after a long transient.
@@ -454,7 +460,7 @@ class OrientationFilter {
       }
     }
     if (k > S(0)) {
-      ++s.mag_count;
+      s.mag_count = saturating_increment(s.mag_count);
       k = startup_gain(k, s.mag_count);
       const S target = std::atan2(m_e.x(), m_e.y());
       s.heading_rad = wrap(s.heading_rad + k * wrap(target - s.heading_rad));
