@@ -274,17 +274,17 @@ TEST(Fusion, StateSnapshotReplaysBitExactly) {
     const double t = i / s.rate_hz;
     xs.push_back(s.step(t, Vec3<double>(0.5 * std::sin(t), 0.3, -0.2 * std::cos(0.5 * t))));
   }
-  for (int i = 0; i < 2000; ++i) {
+  for (std::size_t i = 0; i < 2000; ++i) {
     ASSERT_TRUE(f.update(xs[i].gyr, xs[i].acc, xs[i].mag).has_value());
   }
   const fusion::State<float> snapshot = f.state();
-  for (int i = 2000; i < 4000; ++i) {
+  for (std::size_t i = 2000; i < 4000; ++i) {
     ASSERT_TRUE(f.update(xs[i].gyr, xs[i].acc, xs[i].mag).has_value());
   }
   const Quat<float> first = f.quat_9d();
   Filter g = make_filter(s.rate_hz);
   g.set_state(snapshot);
-  for (int i = 2000; i < 4000; ++i) {
+  for (std::size_t i = 2000; i < 4000; ++i) {
     ASSERT_TRUE(g.update(xs[i].gyr, xs[i].acc, xs[i].mag).has_value());
   }
   EXPECT_EQ(g.quat_9d().coeffs(), first.coeffs());
