@@ -120,6 +120,7 @@ TEST_F(NoiseFree, SeelNeedsNoOrientationButRelativeDoes) {
   io::Recording rec = out_->rec;
   rec.has_quat = {false, false, false};
   auto o = five_point<double>(Method::kSeel);
+  o.fuse_missing_orientation = false;  // the recording has mag: do not let the pipeline compute orientations
   const auto seel = host::run_pipeline<double>(rec, o);
   ASSERT_TRUE(seel.has_value());
   EXPECT_TRUE(seel->result.ok()) << calib::to_string(seel->result.status);
@@ -129,6 +130,22 @@ TEST_F(NoiseFree, SeelNeedsNoOrientationButRelativeDoes) {
   const auto rel = host::run_pipeline<double>(rec, o);
   ASSERT_TRUE(rel.has_value());
   EXPECT_EQ(rel->result.status, calib::CalibStatus::kNeedsOrientation);
+}
+
+TEST_F(NoiseFree, RelativeRunsOnFusedOrientationsWhenTheRecordingHasNone) {
+  io::Recording rec = out_->rec;
+  rec.has_quat = {false, false, false};
+  auto o = five_point<double>(Method::kRelative);
+  const auto rel = host::run_pipeline<double>(rec, o);
+  ASSERT_TRUE(rel.has_value());
+  EXPECT_TRUE(rel->orientation_fused);
+  EXPECT_NE(rel->result.status, calib::CalibStatus::kNeedsOrientation);
+  EXPECT_TRUE(rel->result.lever.stacked().allFinite());
+  rec.has_mag = {true, false, true};  // 6D headings would not share a frame: no fusion, the old answer
+  const auto no_mag = host::run_pipeline<double>(rec, o);
+  ASSERT_TRUE(no_mag.has_value());
+  EXPECT_FALSE(no_mag->orientation_fused);
+  EXPECT_EQ(no_mag->result.status, calib::CalibStatus::kNeedsOrientation);
 }
 
 TEST_F(NoiseFree, UncorrectedSeelLeavesTheAlongAxisPartWhereTheSolverPutIt) {
