@@ -6,6 +6,7 @@ add_test(NAME cli.simulate_calibrate COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/sim
 add_test(NAME cli.eval_quick COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/eval_quick.sh $<TARGET_FILE:legcal>)
 set_tests_properties(cli.eval_quick PROPERTIES TIMEOUT 600)
 add_test(NAME cli.export_import COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/export_import.sh $<TARGET_FILE:legcal>)
+add_test(NAME cli.fuse_calibrate COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/fuse_calibrate.sh $<TARGET_FILE:legcal>)
 
 # The Cortex-M4F test image (built by the cortex-m4f preset) under QEMU; skipped when that build is absent.
 add_test(NAME target.qemu_image COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/run_target_image.sh)

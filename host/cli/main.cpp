@@ -9,6 +9,8 @@ int main(int argc, char** argv) {
   app.require_subcommand(1);
   legcal::cli::add_calibrate_command(app);
   legcal::cli::add_compare_command(app);
+  legcal::cli::add_fuse_command(app);
+  legcal::cli::add_bench_command(app);
   legcal::sim::add_simulate_command(app);
   legcal::eval::add_eval_command(app);
   legcal::cli::add_export_command(app);
