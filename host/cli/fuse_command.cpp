@@ -15,6 +15,7 @@ struct FuseArgs {
   std::string output;
   std::string mode = "auto";
   bool quiet = false;
+  bool no_motion_bias = false;
 };
 
 int run_fuse(const FuseArgs& a) {
@@ -30,7 +31,9 @@ int run_fuse(const FuseArgs& a) {
   const host::FusionMode mode = a.mode == "6d"   ? host::FusionMode::k6d
                                 : a.mode == "9d" ? host::FusionMode::k9d
                                                  : host::default_mode(*rec);
-  const auto report = host::fuse_recording(&*rec, mode, fusion::Params<float>{});
+  fusion::Params<float> params;
+  params.motion_bias_estimation = !a.no_motion_bias;
+  const auto report = host::fuse_recording(&*rec, mode, params);
   if (!report) {
     std::fprintf(stderr, "legcal fuse: %s: %s\n", a.input.c_str(), report.error().c_str());
     return 1;
@@ -76,6 +79,9 @@ void add_fuse_command(CLI::App& app) {
       ->check(CLI::IsMember({"6d", "9d", "auto"}))
       ->capture_default_str();
   cmd->add_flag("--quiet,-q", args->quiet, "no per-IMU summary on stdout");
+  cmd->add_flag("--no-motion-bias", args->no_motion_bias,
+                "estimate the gyro bias at rest only (strong periodic accelerations, as in gait, can bias the "
+                "in-motion estimate)");
   cmd->callback([args]() { std::exit(run_fuse(*args)); });
 }
 

@@ -16,7 +16,7 @@ done
 grep -q 'targets (issue 3)' "$dir/stdout.txt" || fail "no target summary on stdout"
 grep -q '100%' "$dir/stderr.txt" || fail "no progress reached 100%"
 if command -v gnuplot >/dev/null; then
-  for png in fig4 fig5_paper fig5_mems fig5_mems_drift fig6; do
+  for png in fig4 fig5_paper fig5_mems fig5_mems_drift fig5_mems_fused fig6; do
     [ -s "$dir/out/$png.png" ] || fail "no $png.png"
     head -c 4 "$dir/out/$png.png" | grep -q 'PNG' || fail "$png.png is not a PNG"
   done

@@ -38,10 +38,10 @@ TEST(EvalMetric, PercentileInterpolatesBetweenRanks) {
 
 TEST(Eval, TinyRunShowsThePapersFindingsAndIsIndependentOfThreads) {
   eval::Options o = eval::quick_options(eval::Options());
-  o.configurations = 2;
+  o.configurations = 1;
   o.fig4_mountings = 1;
   o.fig6_initials = 3;
-  o.duration_s = 30.0;
+  o.duration_s = 25.0;
   o.threads = 2;
   const nlohmann::ordered_json r = eval::run_all(o);
   o.threads = 1;

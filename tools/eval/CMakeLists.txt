@@ -5,5 +5,5 @@ add_library(legcal_eval STATIC src/eval.cpp src/report.cpp src/eval_cli.cpp)
 target_include_directories(legcal_eval PUBLIC include)
 find_package(Threads REQUIRED)
 target_link_libraries(legcal_eval
-  PUBLIC legcal_sim legcal_host_calib nlohmann_json::nlohmann_json
+  PUBLIC legcal_sim legcal_host_calib legcal_host_fusion nlohmann_json::nlohmann_json
   PRIVATE CLI11::CLI11 Threads::Threads legcal_warnings)

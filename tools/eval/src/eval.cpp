@@ -13,6 +13,7 @@
 #include <thread>
 
 #include "legcal/host/calibration.hpp"
+#include "legcal/host/fuse.hpp"
 
 namespace legcal::eval {
 namespace {
@@ -73,8 +74,13 @@ sim::SimConfig make_config(const Options& opt, int type, std::uint64_t seed, Con
       c.noise.ori_heading_offset_deg = 0.0;
       break;
     case Condition::kMemsDrift: c.noise = mems; break;
+    case Condition::kMemsFused:
+      c.noise = mems;
+      c.noise.ori_tilt_rw_deg_sqrt_s = 0.0;  // the orientations are replaced by the filter's
+      c.noise.ori_heading_offset_deg = 0.0;
+      break;
   }
-  c.with_mag = false;  // no estimator reads it
+  c.with_mag = cond == Condition::kMemsFused;  // only the filter reads it
   return c;
 }
 
@@ -139,9 +145,15 @@ struct SimWindow {
   host::FrameWindow<double> window;
 };
 
-SimWindow simulate_window(const sim::SimConfig& c) {
+SimWindow simulate_window(const sim::SimConfig& c, bool fuse = false) {
   SimWindow s;
   s.sim = sim::simulate(c);
+  if (fuse) {
+    const auto report = host::fuse_recording(&s.sim.rec, host::FusionMode::k9d, fusion::Params<float>{});
+    if (!report) {
+      throw std::runtime_error("fusion of the simulated window failed: " + report.error());
+    }
+  }
   auto w = host::to_frames<double>(s.sim.rec);
   if (!w) {
     throw std::runtime_error("simulated window rejected: " + w.error());
@@ -199,6 +211,7 @@ const char* to_string(Condition c) noexcept {
     case Condition::kPaper: return "paper";
     case Condition::kMems: return "mems";
     case Condition::kMemsDrift: return "mems_drift";
+    case Condition::kMemsFused: return "mems_fused";
   }
   return "?";
 }
@@ -261,7 +274,8 @@ nlohmann::ordered_json run_all(const Options& opt) {
   const unsigned threads = opt.threads > 0 ? opt.threads : std::max(1U, std::thread::hardware_concurrency());
   const std::vector<Estimator> est = fig5_estimators();
   const std::array<int, 2> types = {1, 2};
-  const std::array<Condition, 3> conditions = {Condition::kPaper, Condition::kMems, Condition::kMemsDrift};
+  const std::array<Condition, 4> conditions = {Condition::kPaper, Condition::kMems, Condition::kMemsDrift,
+                                               Condition::kMemsFused};
   const auto n_cfg = static_cast<std::size_t>(opt.configurations);
   const auto n_mount = static_cast<std::size_t>(opt.fig4_mountings);
   const auto n_init = static_cast<std::size_t>(opt.fig6_initials);
@@ -300,7 +314,7 @@ nlohmann::ordered_json run_all(const Options& opt) {
       const std::size_t k = job % n_cfg;
       const int type = types[ti];
       const sim::SimConfig c = make_config(opt, type, config_seed(opt, type, static_cast<int>(k)), conditions[ci]);
-      const SimWindow s = simulate_window(c);
+      const SimWindow s = simulate_window(c, conditions[ci] == Condition::kMemsFused);
       table1[job] = sim::table1_statistic(s.sim.rec);
       const Prepared paper = prepare(s.window, Pipeline::kPaper);
       const Prepared ours = prepare(s.window, Pipeline::kLegcal);

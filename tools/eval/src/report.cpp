@@ -54,10 +54,11 @@ struct ConditionInfo {
   const char* key;
   const char* title;
 };
-const ConditionInfo kConditions[3] = {
+const ConditionInfo kConditions[4] = {
     {"paper", "paper simulation: white noise, true orientations"},
     {"mems", "consumer MEMS errors (noise, bias, scale), true orientations"},
-    {"mems_drift", "consumer MEMS errors and 1 deg/min tilt drift + 2 deg heading offset"}};
+    {"mems_drift", "consumer MEMS errors and 1 deg/min tilt drift + 2 deg heading offset"},
+    {"mems_fused", "consumer MEMS errors, orientations from the hub filter (9D)"}};
 
 std::vector<Target> evaluate_targets(const Json& res) {
   std::vector<Target> t;
@@ -352,7 +353,8 @@ std::string make_plots(const Json& res, const std::string& dir) {
       return "cannot write fig6.gp";
     }
   }
-  for (const char* script : {"fig4.gp", "fig5_paper.gp", "fig5_mems.gp", "fig5_mems_drift.gp", "fig6.gp"}) {
+  for (const char* script :
+       {"fig4.gp", "fig5_paper.gp", "fig5_mems.gp", "fig5_mems_drift.gp", "fig5_mems_fused.gp", "fig6.gp"}) {
     const std::string cmd = "cd '" + dir + "' && gnuplot " + script + " 2>gnuplot.log";
     if (std::system(cmd.c_str()) != 0) {
       return std::string("gnuplot failed on ") + script + " (see " + dir + "/gnuplot.log)";
@@ -416,7 +418,9 @@ std::string write_report(const nlohmann::ordered_json& res, const Options& opt) 
        "paper's \"noisy synthetic measurements\"); *mems* = the full consumer-MEMS model of `legcal simulate --noise "
        "mems` (ICM-20948 datasheet: white noise, bias, scale error, saturation) with true orientations; "
        "*mems_drift* = mems plus the orientation errors of a fusion filter: a tilt random walk of 1 deg per minute "
-       "and a constant heading offset of 2 deg (1 sigma) per IMU.\n\n";
+       "and a constant heading offset of 2 deg (1 sigma) per IMU; *mems_fused* = mems with the orientations "
+       "computed by the hub's own 9D filter (common/fusion, default parameters) from the simulated gyro, "
+       "accelerometer and magnetometer.\n\n";
   o << "Pipelines: *paper* = five-point difference of the raw gyro for alpha, decimation to 10 Hz (the paper's "
        "setup); *legcal* = Savitzky-Golay (cubic, 0.15 s) alpha with matched smoothing of gyro and accelerometer, "
        "full rate. Methods: seel = Seel's model (4)/(7); seel-corrected = the same plus the correction (12); "

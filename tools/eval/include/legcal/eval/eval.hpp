@@ -40,7 +40,9 @@ struct Estimator {
 ///               orientations.
 ///   mems_drift: mems plus the orientation errors of a fusion filter: 1 degree per minute of tilt drift (random
 ///               walk) and a 2 degree constant heading offset per IMU (1 sigma).
-enum class Condition : std::uint8_t { kPaper, kMems, kMemsDrift };
+///   mems_fused: mems with the orientations computed by the hub's own 9D filter (common/fusion) from the
+///               simulated gyro, accelerometer and magnetometer: the product's real pipeline.
+enum class Condition : std::uint8_t { kPaper, kMems, kMemsDrift, kMemsFused };
 
 [[nodiscard]] const char* to_string(Condition c) noexcept;
 
