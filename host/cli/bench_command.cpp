@@ -9,6 +9,7 @@
 
 #include "commands.hpp"
 #include "legcal/host/broad.hpp"
+#include "legcal/io/file.hpp"
 
 #ifndef LEGCAL_SOURCE_DIR
 #define LEGCAL_SOURCE_DIR "."
@@ -140,7 +141,7 @@ int run_bench_fusion(const BenchFusionArgs& a) {
     j["state_bytes"] = sizeof(fusion::State<float>);
     j["filter_bytes"] = sizeof(fusion::OrientationFilter<float>);
     std::string error;
-    if (!write_file_atomic(a.json, j.dump(2) + "\n", &error)) {
+    if (!io::write_text_file_atomic(a.json, j.dump(2) + "\n", &error)) {
       std::fprintf(stderr, "legcal bench fusion: %s\n", error.c_str());
       return 1;
     }

@@ -1,34 +1,14 @@
 #include <cstdio>
 #include <cstdlib>
-#include <fstream>
 #include <memory>
 #include <string>
 
 #include "commands.hpp"
 #include "legcal/host/calibration.hpp"
 #include "legcal/io/csv.hpp"
+#include "legcal/io/file.hpp"
 
 namespace legcal::cli {
-
-bool write_file_atomic(const std::string& path, const std::string& text, std::string* error) {
-  const std::string tmp = path + ".tmp";
-  {
-    std::ofstream out(tmp, std::ios::trunc);
-    out << text;
-    out.flush();
-    if (!out) {
-      *error = "cannot write '" + tmp + "'";
-      std::remove(tmp.c_str());
-      return false;
-    }
-  }
-  if (std::rename(tmp.c_str(), path.c_str()) != 0) {
-    *error = "cannot rename '" + tmp + "' to '" + path + "'";
-    std::remove(tmp.c_str());
-    return false;
-  }
-  return true;
-}
 
 namespace {
 
@@ -117,7 +97,7 @@ int run_calibrate(const CalibrateArgs& a) {
   }
   if (!a.json.empty()) {
     std::string error;
-    if (!write_file_atomic(a.json, host::result_to_json(*result, opt).dump(2) + "\n", &error)) {
+    if (!io::write_text_file_atomic(a.json, host::result_to_json(*result, opt).dump(2) + "\n", &error)) {
       std::fprintf(stderr, "legcal calibrate: %s\n", error.c_str());
       return 1;
     }

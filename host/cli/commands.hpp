@@ -10,9 +10,6 @@ void add_compare_command(CLI::App& app);
 void add_fuse_command(CLI::App& app);
 void add_bench_command(CLI::App& app);
 
-/// Writes text to path atomically (temp file + rename); false with a message on failure.
-[[nodiscard]] bool write_file_atomic(const std::string& path, const std::string& text, std::string* error);
-
 /// Recording files to and from CSV recordings (rec_commands.cpp).
 void add_export_command(CLI::App& app);
 void add_import_command(CLI::App& app);

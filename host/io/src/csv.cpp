@@ -10,6 +10,8 @@
 #include <system_error>
 #include <unordered_map>
 
+#include "legcal/io/file.hpp"
+
 namespace legcal::io {
 namespace {
 
@@ -302,33 +304,9 @@ void write_csv(const Recording& rec, std::ostream& out) {
 }
 
 bool write_csv_file(const Recording& rec, const std::string& path, std::string* error) {
-  const std::string tmp = path + ".tmp";
-  {
-    std::ofstream out(tmp, std::ios::trunc);
-    if (!out) {
-      if (error != nullptr) {
-        *error = "cannot create '" + tmp + "'";
-      }
-      return false;
-    }
-    write_csv(rec, out);
-    out.flush();
-    if (!out) {
-      if (error != nullptr) {
-        *error = "write to '" + tmp + "' failed";
-      }
-      std::remove(tmp.c_str());
-      return false;
-    }
-  }
-  if (std::rename(tmp.c_str(), path.c_str()) != 0) {
-    if (error != nullptr) {
-      *error = "cannot rename '" + tmp + "' to '" + path + "'";
-    }
-    std::remove(tmp.c_str());
-    return false;
-  }
-  return true;
+  std::ostringstream text;
+  write_csv(rec, text);
+  return write_text_file_atomic(path, text.str(), error);
 }
 
 }  // namespace legcal::io

@@ -64,8 +64,6 @@ class ProgressBar {
 int run_eval(const EvalArgs& a) {
   Options o;
   o.configurations = a.configurations;
-  o.fig4_mountings = 10;
-  o.fig6_initials = 100;
   if (a.quick) {
     o = quick_options(o);
   }

@@ -6,10 +6,10 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
-#include <fstream>
 #include <sstream>
 
 #include "legcal/eval/eval.hpp"
+#include "legcal/io/file.hpp"
 #include "legcal/sim/simulator.hpp"
 
 namespace legcal::eval {
@@ -34,21 +34,12 @@ std::vector<double> column(const Json& runs, const char* key) {
 }
 
 bool write_text(const std::string& path, const std::string& text) {
-  std::ofstream f(path, std::ios::binary | std::ios::trunc);
-  f << text;
-  f.flush();
-  return static_cast<bool>(f);
+  return io::write_text_file_atomic(path, text, nullptr);
 }
 
 const char* const kTypeKeys[2] = {"type1", "type2"};
 
-struct Target {
-  std::string what;
-  std::string measured;
-  std::string threshold;
-  bool pass = false;
-  bool informational = false;  ///< shown for context, not an acceptance target
-};
+using Target = TargetCheck;
 
 struct ConditionInfo {
   const char* key;
@@ -378,12 +369,8 @@ double percentile(std::vector<double> v, double p) {
 }
 
 std::vector<TargetCheck> check_targets(const nlohmann::ordered_json& results) {
-  std::vector<TargetCheck> out;
-  for (const Target& t : evaluate_targets(results)) {
-    if (!t.informational) {
-      out.push_back({t.what, t.measured, t.threshold, t.pass});
-    }
-  }
+  std::vector<TargetCheck> out = evaluate_targets(results);
+  out.erase(std::remove_if(out.begin(), out.end(), [](const TargetCheck& t) { return t.informational; }), out.end());
   return out;
 }
 
@@ -434,7 +421,7 @@ std::string write_report(const nlohmann::ordered_json& res, const Options& opt) 
        "which is why its type 2 3-D error is large. All figures in mm unless stated.\n\n";
   o << "## Targets (issue 3)\n\n| target | measured | required | |\n|---|---|---|---|\n";
   for (const Target& t : evaluate_targets(res)) {
-    o << "| " << t.what << " | " << t.measured << " | " << t.threshold << " | "
+    o << "| " << t.what << " | " << t.measured << " | " << t.required << " | "
       << (t.informational ? (t.pass ? "(met; context)" : "(not met; context)") : (t.pass ? "pass" : "**FAIL**"))
       << " |\n";
   }

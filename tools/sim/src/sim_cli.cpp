@@ -1,7 +1,6 @@
 #include "legcal/sim/sim_cli.hpp"
 
 #include <cstdio>
-#include <fstream>
 #include <iostream>
 #include <memory>
 #include <stdexcept>
@@ -11,6 +10,7 @@
 #include <CLI/CLI.hpp>
 
 #include "legcal/io/csv.hpp"
+#include "legcal/io/file.hpp"
 #include "legcal/sim/simulator.hpp"
 
 namespace legcal::sim {
@@ -34,30 +34,6 @@ struct SimulateOptions {
   std::vector<double> l_mA, l_mB;
   std::string out_csv, out_truth;
 };
-
-bool write_text_file(const std::string& path, const std::string& text, std::string* error) {
-  // Same tmp-then-rename discipline as write_csv_file: a crash never leaves a truncated truth file.
-  const std::string tmp = path + ".tmp";
-  {
-    std::ofstream f(tmp, std::ios::binary | std::ios::trunc);
-    if (!f) {
-      *error = "cannot open " + tmp + " for writing";
-      return false;
-    }
-    f << text;
-    f.flush();
-    if (!f) {
-      *error = "write to " + tmp + " failed";
-      return false;
-    }
-  }
-  if (std::rename(tmp.c_str(), path.c_str()) != 0) {
-    *error = "cannot rename " + tmp + " to " + path;
-    std::remove(tmp.c_str());
-    return false;
-  }
-  return true;
-}
 
 void run_simulate(const SimulateOptions& o) {
   SimConfig c;
@@ -86,7 +62,7 @@ void run_simulate(const SimulateOptions& o) {
   }
   std::string error;
   if (!io::write_csv_file(sim.rec, o.out_csv, &error)) throw CLI::RuntimeError("simulate: " + error, 2);
-  if (!write_text_file(o.out_truth, truth_to_json(sim.truth, c).dump(2) + "\n", &error)) {
+  if (!io::write_text_file_atomic(o.out_truth, truth_to_json(sim.truth, c).dump(2) + "\n", &error)) {
     throw CLI::RuntimeError("simulate: " + error, 2);
   }
   const Table1 t = table1_statistic(sim.rec);

@@ -16,9 +16,10 @@ struct TargetCheck {
   std::string measured;
   std::string required;
   bool pass = false;
+  bool informational = false;  ///< shown in report.md for context, not an acceptance target
 };
 
-/// The acceptance targets, evaluated on measured results (the same table report.md shows).
+/// The acceptance targets, evaluated on measured results (report.md's table without its context rows).
 [[nodiscard]] std::vector<TargetCheck> check_targets(const nlohmann::ordered_json& results);
 
 }  // namespace legcal::eval
