@@ -36,6 +36,8 @@ if(LEGCAL_FUZZ)
 endif()
 
 add_subdirectory(common)
+add_subdirectory(hal)
+add_subdirectory(firmware)
 
 if(LEGCAL_HOST)
   enable_testing()

@@ -1,0 +1,1 @@
+# IMU chip drivers, written against hal::ImuBus and hal::Clock.
