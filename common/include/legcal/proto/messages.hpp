@@ -131,7 +131,15 @@ struct SampleFrame {
   std::array<ImuSample, kImuCount> imu{};
 };
 
-enum class ImuChip : std::uint8_t { kNone = 0, kBmi270 = 1, kIcm42688 = 2, kLsm6dso = 3, kBmi160 = 4, kSimulated = 5 };
+enum class ImuChip : std::uint8_t {
+  kNone = 0,
+  kBmi270 = 1,
+  kIcm42688 = 2,
+  kLsm6dso = 3,
+  kBmi160 = 4,
+  kSimulated = 5,
+  kIcm20948 = 6,  ///< TDK ICM-20948 with its AK09916 magnetometer
+};
 inline constexpr std::uint8_t kCapMag = 1U << 0U;   ///< this IMU has a magnetometer
 inline constexpr std::uint8_t kCapQuat = 1U << 1U;  ///< the hub runs a fusion filter for it
 
