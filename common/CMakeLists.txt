@@ -25,3 +25,9 @@ list(APPEND _selfcontained_sources ${CMAKE_CURRENT_SOURCE_DIR}/selfcheck/proto_c
 add_library(legcal_common_selfcontained OBJECT ${_selfcontained_sources})
 target_link_libraries(legcal_common_selfcontained PRIVATE legcal_common legcal_embedded_warnings)
 set_target_properties(legcal_common_selfcontained PROPERTIES EXCLUDE_FROM_ALL $<NOT:$<BOOL:${CMAKE_CROSSCOMPILING}>>)
+
+# The hub's solver, compiled once for whoever links it (firmware, host float pipeline, tests): see
+# legcal/calib/calibrate_float.hpp. EIGEN_NO_MALLOC makes any heap use inside it an assertion in builds with asserts.
+add_library(legcal_calib_float STATIC instances/calibrate_float.cpp)
+target_link_libraries(legcal_calib_float PUBLIC legcal_common PRIVATE legcal_embedded_warnings)
+target_compile_definitions(legcal_calib_float PRIVATE EIGEN_NO_MALLOC)

@@ -14,16 +14,13 @@ set_source_files_properties(${CMAKE_CURRENT_BINARY_DIR}/window.S PROPERTIES OBJE
 
 add_executable(legcal_target
   src/main.cpp
-  src/startup.cpp
-  src/semihost.cpp
-  src/console.cpp
   ${CMAKE_CURRENT_BINARY_DIR}/window.S)
 set_target_properties(legcal_target PROPERTIES
   SUFFIX .elf
   # arm-none-eabi-gcc, not g++: the image must not need libstdc++ / libsupc++ (not installed, and not wanted).
   LINKER_LANGUAGE C
-  LINK_DEPENDS ${LEGCAL_TARGET_LINKER_SCRIPT})
-target_link_libraries(legcal_target PRIVATE legcal_common legcal_embedded_warnings)
+  LINK_DEPENDS "${LEGCAL_TARGET_LINKER_SCRIPT};${LEGCAL_CORTEX_M_LD_DIR}/sections.ld")
+target_link_libraries(legcal_target PRIVATE legcal_common legcal_calib_float legcal_hal_cortex_m legcal_embedded_warnings)
 # Fixed-size Eigen only: any heap use would assert (in builds with asserts) and the symbol check below fails it in
 # every build. MinSizeRel brings NDEBUG, which also turns eigen_assert off.
 target_compile_definitions(legcal_target PRIVATE EIGEN_NO_MALLOC $<$<CONFIG:MinSizeRel,Release>:EIGEN_NO_DEBUG>)
@@ -40,7 +37,7 @@ find_program(LEGCAL_ARM_NM arm-none-eabi-nm REQUIRED)
 find_program(LEGCAL_ARM_SIZE arm-none-eabi-size REQUIRED)
 add_custom_command(TARGET legcal_target POST_BUILD
   COMMAND ${CMAKE_COMMAND} -DELF=$<TARGET_FILE:legcal_target> -DNM=${LEGCAL_ARM_NM} -DSIZE=${LEGCAL_ARM_SIZE}
-          -P ${CMAKE_CURRENT_SOURCE_DIR}/check_image.cmake
+          -P ${PROJECT_SOURCE_DIR}/hal/cortex_m/check_image.cmake
   VERBATIM)
 
 add_custom_target(legcal_target_run

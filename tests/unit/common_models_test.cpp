@@ -142,8 +142,8 @@ TEST(CompressedRelativeProblem, SameCostAsStreamingUpToAConstantAndSameGradient)
   const Span<const KinFrame<double>> span(frames.data(), frames.size());
   const calib::RelativeProblemConfig<double> cfg = coupled_config();
   const calib::RelativeProblem<double> streamed(span, cfg);
-  const calib::CompressedRelativeProblem<double> compressed(calib::accumulate_relative_linear(span, Joint::kHip),
-                                                            calib::accumulate_relative_linear(span, Joint::kKnee), cfg);
+  const calib::CompressedRelativeProblem<double> compressed(calib::accumulate_relative_linear<double>(span, Joint::kHip),
+                                                            calib::accumulate_relative_linear<double>(span, Joint::kKnee), cfg);
   auto cost_and_grad = [](const auto& problem, const VecN<double, 12>& x) {
     solver::NormalEquations<double, 12> ne;
     ne.reset(true, solver::Loss::kTrivial, 1.0);

@@ -135,8 +135,8 @@ BenchData make_bench_data() {
   // The closed form of (13) with the hinge convention, as calibrate.hpp computes it: its residual RMS and its
   // lever arms set the coupling weights; its normal matrices set the hinge prior's weight.
   namespace calib = legcal::calib;
-  const calib::LinearNormal<double> hip = calib::accumulate_relative_linear(frames, Joint::kHip);
-  const calib::LinearNormal<double> knee = calib::accumulate_relative_linear(frames, Joint::kKnee);
+  const calib::LinearNormal<double> hip = calib::accumulate_relative_linear<double>(frames, Joint::kHip);
+  const calib::LinearNormal<double> knee = calib::accumulate_relative_linear<double>(frames, Joint::kKnee);
   const Params hinge_dir = legcal::models::hinge_null_direction(knee_axis_b, knee_axis_c);
   Params x_lin;
   x_lin << calib::detail::solve_psd<double, 6>(hip.mtm, hip.mtb),
@@ -176,7 +176,7 @@ template <typename S>
 legcal::solver::Summary<S> solve_legcal(const std::vector<KinFrame<S>>& frames,
                                         const legcal::calib::RelativeProblemConfig<S>& config, VecN<S, 12>& x) {
   const Span<const KinFrame<S>> window(frames.data(), frames.size());
-  const auto normals = legcal::calib::accumulate_relative_linear(window);
+  const auto normals = legcal::calib::accumulate_relative_linear<S>(window);
   legcal::solver::Options<S> options;
   options.max_iterations = kMaxIterations;
   legcal::solver::LevenbergMarquardt<S, 12> lm(options);
@@ -439,7 +439,7 @@ void register_benchmarks(const BenchData& d) {
     const VecN<double, 6> knee_c =
         legcal::models::hinge_null_direction(d.config.knee_axis_b, d.config.knee_axis_c).tail<6>().normalized();
     for (auto _ : state) {
-      const auto normals = legcal::calib::accumulate_relative_linear(frames);
+      const auto normals = legcal::calib::accumulate_relative_linear<double>(frames);
       VecN<double, 6> xh = legcal::calib::detail::solve_psd<double, 6>(normals.hip.mtm, normals.hip.mtb);
       VecN<double, 6> xk = legcal::calib::detail::solve_constrained(normals.knee, knee_c);
       benchmark::DoNotOptimize(xh.data());

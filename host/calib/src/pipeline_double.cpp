@@ -2,7 +2,7 @@
 #include "pipeline_impl.hpp"
 
 namespace legcal {
-template calib::CalibResult<double> calib::calibrate<double>(Span<const KinFrame<double>>, double, bool,
+template calib::CalibResult<double> calib::calibrate<double>(FrameView<double>, double, bool,
                                                              const calib::CalibOptions<double>&) noexcept;
 template Expected<std::size_t, calib::PreprocessError> calib::preprocess<double>(
     Span<const KinFrame<double>>, double, const calib::PreprocessOptions<double>&, Span<KinFrame<double>>) noexcept;

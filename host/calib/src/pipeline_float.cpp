@@ -1,9 +1,8 @@
-// Instantiates the whole calibration pipeline for float.
+// Instantiates the host's float pipeline; calibrate<float> itself comes from legcal_calib_float.
+#include "legcal/calib/calibrate_float.hpp"
 #include "pipeline_impl.hpp"
 
 namespace legcal {
-template calib::CalibResult<float> calib::calibrate<float>(Span<const KinFrame<float>>, float, bool,
-                                                           const calib::CalibOptions<float>&) noexcept;
 template Expected<std::size_t, calib::PreprocessError> calib::preprocess<float>(Span<const KinFrame<float>>, float,
                                                                                 const calib::PreprocessOptions<float>&,
                                                                                 Span<KinFrame<float>>) noexcept;

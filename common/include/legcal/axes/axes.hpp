@@ -10,6 +10,7 @@
 
 #include "legcal/kinematics/kinematics.hpp"
 #include "legcal/solver/lm.hpp"
+#include "legcal/frame_view.hpp"
 #include "legcal/util/span.hpp"
 
 namespace legcal::axes {
@@ -45,7 +46,7 @@ struct SphereParam {
 template <typename S>
 class HingeAxisProblem {
  public:
-  HingeAxisProblem(Span<const KinFrame<S>> frames, const SphereParam<S>& pb, const SphereParam<S>& pc) noexcept
+  HingeAxisProblem(FrameView<S> frames, const SphereParam<S>& pb, const SphereParam<S>& pc) noexcept
       : frames_(frames), pb_(pb), pc_(pc) {}
 
   template <class Sink>
@@ -82,7 +83,7 @@ class HingeAxisProblem {
   }
 
  private:
-  Span<const KinFrame<S>> frames_;
+  FrameView<S> frames_;
   SphereParam<S> pb_;
   SphereParam<S> pc_;
 };
@@ -120,7 +121,7 @@ template <typename S>
 /// the axis correlate positively (both carry the thigh's swing). The overall sign is a convention: the
 /// largest-magnitude component of axis_b is made positive.
 template <typename S>
-[[nodiscard]] KneeAxis<S> estimate_knee_axis(Span<const KinFrame<S>> frames, bool has_orientation) noexcept {
+[[nodiscard]] KneeAxis<S> estimate_knee_axis(FrameView<S> frames, bool has_orientation) noexcept {
   KneeAxis<S> out;
   if (frames.size() < 20) {
     return out;
@@ -239,7 +240,7 @@ struct HipAxisOptions {
 /// degrees in anatomy; abduction and rotation axes are far from both). The most energetic such pair wins.
 /// Returns false, leaving the axes unchanged, when no pair qualifies.
 template <typename S>
-[[nodiscard]] bool refine_knee_axis_from_isolation(Span<const KinFrame<S>> frames, S rate_hz, KneeAxis<S>* knee,
+[[nodiscard]] bool refine_knee_axis_from_isolation(FrameView<S> frames, S rate_hz, KneeAxis<S>* knee,
                                                    const HipAxisOptions<S>& opt = HipAxisOptions<S>(),
                                                    S max_pair_angle_rad = S(0.35)) noexcept {
   const auto window = static_cast<std::size_t>(opt.window_s * rate_hz);
@@ -319,7 +320,7 @@ template <typename S>
 }
 
 template <typename S>
-[[nodiscard]] HipAxis<S> estimate_hip_flexion_axis(Span<const KinFrame<S>> frames, S rate_hz,
+[[nodiscard]] HipAxis<S> estimate_hip_flexion_axis(FrameView<S> frames, S rate_hz,
                                                    const Vec3<S>& knee_axis_b, bool has_orientation,
                                                    const HipAxisOptions<S>& opt = HipAxisOptions<S>()) noexcept {
   HipAxis<S> out;

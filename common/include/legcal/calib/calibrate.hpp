@@ -161,7 +161,7 @@ template <typename S>
 
 /// Runs one calibration over a preprocessed window (calib/preprocess.hpp).
 template <typename S>
-[[nodiscard]] CalibResult<S> calibrate(Span<const KinFrame<S>> frames, S rate_hz, bool has_orientation,
+[[nodiscard]] CalibResult<S> calibrate(FrameView<S> frames, S rate_hz, bool has_orientation,
                                        const CalibOptions<S>& opt) noexcept {
   CalibResult<S> r;
   r.method = opt.method;

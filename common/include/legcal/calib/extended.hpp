@@ -21,6 +21,7 @@
 #include <array>
 
 #include "legcal/kinematics/kinematics.hpp"
+#include "legcal/frame_view.hpp"
 #include "legcal/util/span.hpp"
 
 namespace legcal::calib {
@@ -60,7 +61,7 @@ class ExtendedRelativeProblem {
   using Layout = ExtendedLayout<K>;
   static constexpr int N = Layout::kN;
 
-  ExtendedRelativeProblem(Span<const KinFrame<S>> frames, const ExtendedConfig<S>& config) noexcept
+  ExtendedRelativeProblem(FrameView<S> frames, const ExtendedConfig<S>& config) noexcept
       : frames_(frames), config_(config) {}
 
   /// Spline weights of frame i: knot k0 gets w0, knot k0 + 1 gets 1 - w0.
@@ -157,7 +158,7 @@ class ExtendedRelativeProblem {
     }
   }
 
-  Span<const KinFrame<S>> frames_;
+  FrameView<S> frames_;
   ExtendedConfig<S> config_;
 };
 

@@ -10,6 +10,7 @@
 #include "legcal/models/coupling.hpp"
 #include "legcal/models/relative.hpp"
 #include "legcal/models/seel.hpp"
+#include "legcal/frame_view.hpp"
 #include "legcal/util/span.hpp"
 
 namespace legcal::calib {
@@ -18,7 +19,7 @@ namespace legcal::calib {
 template <typename S>
 class SeelJointProblem {
  public:
-  SeelJointProblem(Span<const KinFrame<S>> frames, Joint joint) noexcept : frames_(frames), joint_(joint) {}
+  SeelJointProblem(FrameView<S> frames, Joint joint) noexcept : frames_(frames), joint_(joint) {}
 
   template <class Sink>
   void evaluate(const VecN<S, 6>& x, Sink& sink) const noexcept {
@@ -37,7 +38,7 @@ class SeelJointProblem {
   }
 
  private:
-  Span<const KinFrame<S>> frames_;
+  FrameView<S> frames_;
   Joint joint_;
 };
 
@@ -57,7 +58,7 @@ struct RelativeProblemConfig {
 template <typename S>
 class RelativeProblem {
  public:
-  RelativeProblem(Span<const KinFrame<S>> frames, const RelativeProblemConfig<S>& config) noexcept
+  RelativeProblem(FrameView<S> frames, const RelativeProblemConfig<S>& config) noexcept
       : frames_(frames), config_(config) {}
 
   template <class Sink>
@@ -109,7 +110,7 @@ class RelativeProblem {
   }
 
  private:
-  Span<const KinFrame<S>> frames_;
+  FrameView<S> frames_;
   RelativeProblemConfig<S> config_;
 };
 
@@ -161,7 +162,7 @@ void add_joint_rows(LinearNormal<S>& ln, const Mat3<S>& kp, const Mat3<S>& p, co
 
 /// Closed-form least squares of (13), both joints in one pass over the window: M^T M and M^T b per joint.
 template <typename S>
-[[nodiscard]] RelativeLinearNormals<S> accumulate_relative_linear(Span<const KinFrame<S>> frames) noexcept {
+[[nodiscard]] RelativeLinearNormals<S> accumulate_relative_linear(FrameView<S> frames) noexcept {
   RelativeLinearNormals<S> total;
   RelativeLinearNormals<S> chunk;
   int in_chunk = 0;
@@ -192,7 +193,7 @@ template <typename S>
 
 /// One joint only (a second pass per joint; prefer the two-joint form).
 template <typename S>
-[[nodiscard]] LinearNormal<S> accumulate_relative_linear(Span<const KinFrame<S>> frames, Joint joint) noexcept {
+[[nodiscard]] LinearNormal<S> accumulate_relative_linear(FrameView<S> frames, Joint joint) noexcept {
   const RelativeLinearNormals<S> both = accumulate_relative_linear(frames);
   return joint == Joint::kHip ? both.hip : both.knee;
 }
@@ -207,7 +208,7 @@ class CompressedRelativeProblem {
  public:
   CompressedRelativeProblem(const LinearNormal<S>& hip, const LinearNormal<S>& knee,
                             const RelativeProblemConfig<S>& constraints) noexcept
-      : constraints_(Span<const KinFrame<S>>(), constraints) {
+      : constraints_(FrameView<S>(), constraints) {
     add_root(hip, 0);
     add_root(knee, 6);
   }

@@ -238,6 +238,10 @@ enum class EventCode : std::uint16_t {
   kWatchdogReset = 8,
   kInternalError = 9,  ///< value: invariant id
   kTxOverflow = 10,    ///< value: frames dropped for lack of link bandwidth
+  /// An on-hub recalibration finished. value: bits 0-7 calib::CalibStatus, bit 8 set when the result was stored
+  /// in NV (only an ok result is), bits 16-23 and 24-31 hip and knee excitation in hundredths (saturating at 255).
+  /// The lever arms themselves follow as a LeverArms message.
+  kRecalibrationDone = 11,
 };
 enum class Severity : std::uint8_t { kInfo = 0, kWarning = 1, kError = 2, kFatal = 3 };
 inline constexpr std::uint8_t kNoImu = 0xFF;

@@ -317,7 +317,9 @@ class LevenbergMarquardt {
           dx(0) = -g(0) / a(0, 0);
         }
       } else {
-        const Eigen::LDLT<MatN<S, N>> ldlt(a);
+        // In place: the factor overwrites the damped copy, which saves an N x N matrix of stack (10 KB at the
+        // extended model's N = 51 in float: on the hub that is a tenth of the RAM).
+        const Eigen::LDLT<Eigen::Ref<MatN<S, N>>> ldlt(a);
         solved = ldlt.info() == Eigen::Success;
         if (solved) {
           dx = ldlt.solve(-g);

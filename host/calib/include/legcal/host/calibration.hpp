@@ -7,6 +7,7 @@
 #include <nlohmann/json.hpp>
 
 #include "legcal/calib/calibrate.hpp"
+#include "legcal/calib/calibrate_float.hpp"
 #include "legcal/calib/preprocess.hpp"
 #include "legcal/fusion/fusion.hpp"
 #include "legcal/io/recording.hpp"
@@ -65,10 +66,8 @@ template <typename S>
 // The pipeline is instantiated once per scalar in this library (pipeline_double.cpp, pipeline_float.cpp); other
 // translation units link to those instead of compiling the templates again.
 namespace legcal {
-extern template calib::CalibResult<double> calib::calibrate<double>(Span<const KinFrame<double>>, double, bool,
+extern template calib::CalibResult<double> calib::calibrate<double>(FrameView<double>, double, bool,
                                                                     const calib::CalibOptions<double>&) noexcept;
-extern template calib::CalibResult<float> calib::calibrate<float>(Span<const KinFrame<float>>, float, bool,
-                                                                  const calib::CalibOptions<float>&) noexcept;
 extern template Expected<std::size_t, calib::PreprocessError> calib::preprocess<double>(
     Span<const KinFrame<double>>, double, const calib::PreprocessOptions<double>&, Span<KinFrame<double>>) noexcept;
 extern template Expected<std::size_t, calib::PreprocessError> calib::preprocess<float>(

@@ -2,6 +2,9 @@
 # heap (malloc, free and friends, unless they are the image's own traps in startup.cpp), stdio's printf family,
 # C++ exceptions or operator new/delete. Usage:
 #   cmake -DELF=image.elf -DNM=arm-none-eabi-nm -DSIZE=arm-none-eabi-size -P check_image.cmake
+if(NOT DEFINED NAME)
+  get_filename_component(NAME ${ELF} NAME_WE)
+endif()
 foreach(v ELF NM SIZE)
   if(NOT DEFINED ${v})
     message(FATAL_ERROR "check_image.cmake: ${v} not set")
@@ -37,7 +40,23 @@ foreach(line IN LISTS lines)
     string(APPEND detail " ${name}=${bytes}")
   endif()
 endforeach()
-message(STATUS "legcal_target: flash ${flash} bytes, RAM ${ram} bytes (sections:${detail})")
+set(data_note "")
+if(DEFINED EXCLUDE_SYMBOL)
+  # Test data embedded in flash (a recorded window) is not firmware: report the firmware's own flash too.
+  execute_process(COMMAND ${NM} ${ELF} OUTPUT_VARIABLE nm_syms)
+  if(nm_syms MATCHES "([0-9a-f]+) [A-Za-z] ${EXCLUDE_SYMBOL}\n" AND nm_syms MATCHES "([0-9a-f]+) [A-Za-z] ${EXCLUDE_SYMBOL}\n")
+    set(start_hex ${CMAKE_MATCH_1})
+  endif()
+  if(nm_syms MATCHES "([0-9a-f]+) [A-Za-z] ${EXCLUDE_SYMBOL}_end\n")
+    set(end_hex ${CMAKE_MATCH_1})
+  endif()
+  if(DEFINED start_hex AND DEFINED end_hex)
+    math(EXPR data_bytes "0x${end_hex} - 0x${start_hex}")
+    math(EXPR firmware_flash "${flash} - ${data_bytes}")
+    set(data_note ", of which ${data_bytes} bytes embedded test data (${EXCLUDE_SYMBOL}): firmware flash ${firmware_flash} bytes")
+  endif()
+endif()
+message(STATUS "${NAME}: flash ${flash} bytes, RAM ${ram} bytes${data_note} (sections:${detail})")
 
 execute_process(COMMAND ${NM} ${ELF} OUTPUT_VARIABLE nm_out RESULT_VARIABLE rc)
 if(NOT rc EQUAL 0)
@@ -77,8 +96,8 @@ if(heap_seen AND NOT have_trap_marker)
 endif()
 if(found)
   list(REMOVE_DUPLICATES found)
-  message(FATAL_ERROR "legcal_target: the image links forbidden symbols: ${found}\n"
+  message(FATAL_ERROR "${NAME}: the image links forbidden symbols: ${found}\n"
                       "(heap, stdio printf, exceptions or operator new/delete; see the .map file next to the ELF "
                       "for who pulled them in)")
 endif()
-message(STATUS "legcal_target: no heap (malloc/free are traps), printf, __cxa_throw or operator new in the image")
+message(STATUS "${NAME}: no heap (malloc/free are traps), printf, __cxa_throw or operator new in the image")

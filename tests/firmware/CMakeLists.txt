@@ -1,0 +1,8 @@
+# The firmware's host-side tests: drivers against the register-level emulators, NV storage under power cuts, the
+# links, and the hub application end to end. One binary (fewer binaries build and start faster).
+file(GLOB LEGCAL_FIRMWARE_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.cpp)
+add_executable(legcal_firmware_tests ${LEGCAL_FIRMWARE_TEST_SOURCES})
+target_link_libraries(legcal_firmware_tests PRIVATE legcal_fw_app legcal_hal_sim legcal_host_calib legcal_sim
+                      GTest::gtest_main legcal_warnings)
+target_compile_definitions(legcal_firmware_tests PRIVATE LEGCAL_TEST_DATA_DIR="${PROJECT_SOURCE_DIR}/tests/data")
+gtest_discover_tests(legcal_firmware_tests DISCOVERY_TIMEOUT 60)
