@@ -2,3 +2,4 @@
 # It depends on common/ and the hal/ interfaces only; a board (boards/<name>/) is the only place that names a port.
 add_subdirectory(sensing)
 add_subdirectory(drivers)
+add_subdirectory(storage)

@@ -22,3 +22,6 @@ else()
     set_tests_properties(fuzz.${t} PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 180)
   endforeach()
 endif()
+
+# Firmware code against the hal/sim emulators (and the Linux ports where they build).
+add_subdirectory(firmware)
