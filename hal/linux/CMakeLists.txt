@@ -1,0 +1,8 @@
+# Linux ports: the Linux hub and the HIL guest (SocketCAN, the USB gadget's /dev/hidgN, a file as NOR flash).
+add_library(legcal_hal_linux STATIC
+  file_nv_storage.cpp
+  gadget_hid_endpoint.cpp
+  socket_can_port.cpp
+)
+target_include_directories(legcal_hal_linux PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_link_libraries(legcal_hal_linux PUBLIC legcal::hal PRIVATE legcal_warnings)
