@@ -2,6 +2,7 @@
 // sweep that cuts power at every step of a store.
 #pragma once
 
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <cstdint>
@@ -87,12 +88,19 @@ inline Bytes snapshot(hal::NvStorage& raw) {
   return b;
 }
 
-/// Puts raw back to image through its own interface (erase, program), so it works for any NOR storage.
+/// Puts raw back to image through its own interface (erase, program), so it works for any NOR storage; sectors
+/// that already match are left alone (each operation on a file is an fdatasync).
 inline void restore(hal::NvStorage& raw, const Bytes& image) {
-  for (std::size_t a = 0; a < raw.size_bytes(); a += raw.sector_size()) {
+  const std::size_t sector = raw.sector_size();
+  Bytes current(sector);
+  for (std::size_t a = 0; a < raw.size_bytes(); a += sector) {
+    ASSERT_TRUE(raw.read(a, Span<std::uint8_t>(current)).has_value());
+    if (std::equal(current.begin(), current.end(), image.begin() + static_cast<std::ptrdiff_t>(a))) {
+      continue;
+    }
     ASSERT_TRUE(raw.erase_sector(a).has_value());
+    ASSERT_TRUE(raw.program(a, Span<const std::uint8_t>(image.data() + a, sector)).has_value());
   }
-  ASSERT_TRUE(raw.program(0, Span<const std::uint8_t>(image.data(), image.size())).has_value());
 }
 
 struct TornSweep {
