@@ -31,7 +31,7 @@ fw::LeverArmStore make_store(hal::NvStorage& nv) {
     ADD_FAILURE() << "make failed";
     std::abort();
   }
-  return std::move(*s);
+  return *s;
 }
 
 /// Fills sectors 0 and 3 with a pattern, so the sweep's "nothing outside the slots changes" check has teeth.
@@ -161,7 +161,7 @@ struct Corruption {
   std::size_t offset;  ///< inside the slot
 };
 
-void PrintTo(const Corruption& c, std::ostream* os) {
+void PrintTo(const Corruption& c, std::ostream* os) {  // NOLINT(readability-identifier-naming): gtest's name
   *os << c.where << " at +" << c.offset;
 }
 

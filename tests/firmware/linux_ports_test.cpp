@@ -37,7 +37,7 @@ class TempPath {
   std::string path_;
 };
 
-constexpr FileNvGeometry kGeometry{4 * 1024, 1024, 16};
+constexpr FileNvGeometry kGeometry{std::size_t{4} * 1024, 1024, 16};
 
 TEST(FileNvStorage, StartsErasedAndEnforcesNorRules) {
   TempPath path;
@@ -87,7 +87,7 @@ TEST(FileNvStorage, KeepsTheRecordAcrossReopenAndRefusesAnotherSize) {
   ASSERT_TRUE(loaded.has_value() && loaded->found);
   EXPECT_EQ(loaded->record_bytes, test::encode(test::make_record(2)));
 
-  const auto other = FileNvStorage::open(path.c_str(), FileNvGeometry{8 * 1024, 1024, 16});
+  const auto other = FileNvStorage::open(path.c_str(), FileNvGeometry{std::size_t{8} * 1024, 1024, 16});
   ASSERT_FALSE(other.has_value());
   EXPECT_EQ(other.error(), hal::Error::kInvalidArgument);
 }

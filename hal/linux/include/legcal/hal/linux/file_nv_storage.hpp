@@ -12,7 +12,7 @@
 namespace legcal::hal::linux_port {
 
 struct FileNvGeometry {
-  std::size_t size_bytes = 64 * 1024;
+  std::size_t size_bytes = std::size_t{64} * 1024;
   std::size_t sector_size = 4096;
   std::size_t program_unit = 8;
 };
