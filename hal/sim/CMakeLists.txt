@@ -1,5 +1,8 @@
-# The sim port: register-level emulators, a virtual clock, flash with power cuts, and the local-socket "wires".
-# Host only (POSIX sockets); the sim board and the firmware tests link it.
-add_library(legcal_hal_sim STATIC src/socket_ports.cpp)
-target_include_directories(legcal_hal_sim PUBLIC include)
+# The sim port: register-level emulators, a virtual clock, flash with power cuts, and the local-socket "wires" of
+# the sim board. Host only (standard library and POSIX allowed; never linked into the MCU image).
+add_library(legcal_hal_sim STATIC
+  flash_emulator.cpp
+  src/socket_ports.cpp
+)
+target_include_directories(legcal_hal_sim PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(legcal_hal_sim PUBLIC legcal::hal PRIVATE legcal_warnings)
