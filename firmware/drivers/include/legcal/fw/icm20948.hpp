@@ -66,7 +66,8 @@ class Icm20948 final : public Imu {
   /// The datasheet's self-test (section 4.13, procedure of TDK's MotionApps): resets the chip, averages 200
   /// samples with self-test off and 200 with it on, for gyro then accel, and compares with the factory codes:
   /// gyro passes when response > 0.5 factory, accel when 0.5 < response / factory < 1.5; a zero code fails.
-  /// Takes about 9 s and leaves the chip reset: call start() afterwards. Errors are bus and identity only.
+  /// Takes about 8.3 s (of clock delays) and leaves the chip reset: call start() afterwards. Errors are bus,
+  /// identity and reset timeout only; a failed axis is a result, not an error.
   [[nodiscard]] Expected<Icm20948SelfTest, ImuError> self_test() noexcept;
 
   [[nodiscard]] const Icm20948Stats& stats() const noexcept { return stats_; }
