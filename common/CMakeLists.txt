@@ -29,5 +29,6 @@ set_target_properties(legcal_common_selfcontained PROPERTIES EXCLUDE_FROM_ALL $<
 # The hub's solver, compiled once for whoever links it (firmware, host float pipeline, tests): see
 # legcal/calib/calibrate_float.hpp. EIGEN_NO_MALLOC makes any heap use inside it an assertion in builds with asserts.
 add_library(legcal_calib_float STATIC instances/calibrate_float.cpp)
-target_link_libraries(legcal_calib_float PUBLIC legcal_common PRIVATE legcal_embedded_warnings)
+# libm after the archive, so the cross link resolves log1pf and friends (the image links with -lm once, early).
+target_link_libraries(legcal_calib_float PUBLIC legcal_common m PRIVATE legcal_embedded_warnings)
 target_compile_definitions(legcal_calib_float PRIVATE EIGEN_NO_MALLOC)

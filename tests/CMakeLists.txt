@@ -18,11 +18,9 @@ set_tests_properties(target.qemu_image PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 30
 if(LEGCAL_FUZZ)
   add_subdirectory(fuzz)
 else()
-  foreach(t IN ITEMS fuzz_hid_report fuzz_can_reassembly fuzz_recording_reader fuzz_csv_reader)
+  foreach(t IN ITEMS fuzz_hid_report fuzz_can_reassembly fuzz_recording_reader fuzz_csv_reader fuzz_local_transport)
     add_test(NAME fuzz.${t} COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/run_fuzz.sh ${t})
     set_tests_properties(fuzz.${t} PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 180)
   endforeach()
 endif()
 
-# Firmware code against the hal/sim emulators (and the Linux ports where they build).
-add_subdirectory(firmware)

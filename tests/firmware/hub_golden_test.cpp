@@ -216,7 +216,10 @@ TEST_F(HubGolden, FirmwareBuiltForTheHostMatchesTheGoldenWithinATenthOfAMillimet
     step();
   }
   ASSERT_EQ(recal->state(), fw::RecalState::kReady);
-  EXPECT_EQ(instant, kWindowStart + kWindowSamples);
+  // 30 s at 100 Hz give floor((3000 - 117) / 5) + 1 = 577 frames at 20 Hz (the filters' edges: 2 (8 + 50) + 1
+  // samples), which need 117 + 576 * 5 = 2997 samples: the window is complete 3 samples before 30 s.
+  EXPECT_EQ(instant, kWindowStart + 2997U);
+  EXPECT_EQ(recal->window().size(), 577U);
   ASSERT_TRUE(recal->run_pending());
   step();
   ASSERT_EQ(hid.lever_messages, 1);

@@ -250,7 +250,7 @@ TEST_F(Bench, LateTickSkipsInstantsOnTheGridAndSaysSo) {
   (void)command(proto::StartStream{});
   run_for(30'000);
   (void)drain();
-  clock.t_us += 35'000;  // 3.5 periods late
+  clock.t_us = hub->next_sample_us() + 35'000;  // 3.5 periods late: instants +0, +1, +2 periods are gone
   hub->tick();
   run_for(20'000);
   const auto frames = only(drain(), MsgId::kSampleFrame);
@@ -317,7 +317,8 @@ TEST_F(Bench, BadRecordCrcAndStorageFailureAreNackedAndKeepTheOldRecord) {
   set.record = some_record();
   set.record.generation = 8;
   std::array<std::uint8_t, proto::kMaxFrameSize> frame{};
-  const auto n = proto::encode_frame(set, 0, Span<std::uint8_t>(frame.data(), frame.size()));
+  // The link drops a packet that repeats the previous one's sequence number: take a fresh one.
+  const auto n = proto::encode_frame(set, host_seq++, Span<std::uint8_t>(frame.data(), frame.size()));
   ASSERT_TRUE(n.has_value());
   frame[proto::kSyncSize + proto::kPacketHeaderSize + 20] ^= 0x01U;
   // Recompute the packet CRC so only the record's own CRC-32C is wrong.

@@ -122,7 +122,9 @@ class ScriptedHid final : public legcal::hal::HidEndpoint {
 StepClock g_clock;
 ScriptedHid g_hid;
 fw::HidLink g_link{g_hid};
-legcal::cortex_m::RamNvStorage<2, 4096> g_flash;
+// Two 512-byte sectors: a slot is 176 bytes. RAM-backed because the QEMU board has no flash; on a real MCU the
+// slots live in flash and this RAM is free.
+legcal::cortex_m::RamNvStorage<2, 512> g_flash;
 legcal::cortex_m::StaticObject<fw::LeverArmNv> g_nv;
 legcal::cortex_m::StaticObject<fw::Recalibrator> g_recal_storage;
 legcal::cortex_m::StaticObject<fw::Hub> g_hub;

@@ -1,7 +1,7 @@
 /* The hub firmware image on QEMU's mps2-an386, held to the budget of the MCU class the hub is designed for:
  * 512 KB flash, 128 KB RAM (an STM32F4/G4-class Cortex-M4F). QEMU's board has 4 MB of each; the regions below use
  * only the first 512 KB and 128 KB, so the link itself fails when the firmware outgrows the budget.
- * The stack size is the measured high-water mark of the on-hub recalibration plus a margin (README, "Firmware"). */
+ * The stack size is the measured high-water mark of the on-hub recalibration (49.9 KB) plus a margin. */
 ENTRY(Reset_Handler)
 
 MEMORY
@@ -10,6 +10,6 @@ MEMORY
   RAM   (rwx) : ORIGIN = 0x20000000, LENGTH = 128K
 }
 
-__stack_size = 48K;
+__stack_size = 56K;
 
 INCLUDE sections.ld

@@ -167,9 +167,9 @@ class ExtendedRelativeProblem {
 template <typename S, int M, int N>
 [[nodiscard]] MatN<S, M> marginal_information(const MatN<S, N>& h) noexcept {
   constexpr int R = N - M;
-  const MatN<S, R> hnn = h.template bottomRightCorner<R, R>();
+  MatN<S, R> hnn = h.template bottomRightCorner<R, R>();
   const Eigen::Matrix<S, M, R> hln = h.template topRightCorner<M, R>();
-  const Eigen::LDLT<MatN<S, R>> ldlt(hnn);
+  const Eigen::LDLT<Eigen::Ref<MatN<S, R>>> ldlt(hnn);  // in place: one R x R matrix of stack, not two
   if (ldlt.info() != Eigen::Success) {
     return h.template topLeftCorner<M, M>();
   }

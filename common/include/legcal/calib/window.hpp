@@ -127,6 +127,8 @@ template <typename S>
 ///   kCapacity    frames kept (600 = 30 s at 20 Hz)
 ///   kMaxSgHalf   Savitzky-Golay half-width bound (0.15 s at 100 Hz is 8)
 ///   kMaxFirHalf  anti-alias half-taps bound (preprocess uses 10 per decimation step: 50 for 100 -> 20 Hz)
+/// Memory beyond the frames: the Savitzky-Golay input ring, 21 open frame sums and a quaternion delay line
+/// (about 6 KB in float with the hub's bounds).
 template <typename S, std::size_t kCapacity, int kMaxSgHalf = 16, int kMaxFirHalf = 64>
 class WindowBuilder {
  public:
@@ -165,7 +167,7 @@ class WindowBuilder {
     fir_half_ = 0;
     if (factor_ > 1) {
       // The same design as preprocess(): -6 dB at 80 % of the new Nyquist frequency, 10 taps per step a side.
-      const int half = 10 * factor_;
+      const int half = 10 * factor_;  // 2 * half / factor + 1 = 21 open centres: kPending
       if (half > kMaxFirHalf) {
         return make_unexpected(PreprocessError::kBadFilter);
       }
@@ -187,6 +189,9 @@ class WindowBuilder {
     pushed_ = 0;
     size_ = 0;
     clipped_ = 0;
+    pending_head_ = 0;
+    pending_count_ = 0;
+    next_centre_ = configured_ ? static_cast<std::size_t>(sg_->half_width() + fir_half_) : 0;
   }
 
   /// Takes one sample of all three IMUs at the input rate (alpha is ignored). Returns false once the window is
@@ -197,7 +202,6 @@ class WindowBuilder {
     }
     const int m = sg_->half_width();
     const auto raw_len = static_cast<std::size_t>(2 * m + 1);
-    const auto filt_len = static_cast<std::size_t>(2 * fir_half_ + 1);
     const std::size_t margin = static_cast<std::size_t>(m + fir_half_);
     const std::size_t i = pushed_++;
     for (std::size_t s = 0; s < kImuCount; ++s) {
@@ -216,45 +220,60 @@ class WindowBuilder {
       auto get_gyr = [&](std::ptrdiff_t k) -> const Vec3<S>& {
         return raw_[static_cast<std::size_t>(k) % raw_len][s].gyr;
       };
-      Filtered& f = filt_[j % filt_len][s];
+      Filtered& f = filt_now_[s];
       sg_->apply(get_gyr, static_cast<std::ptrdiff_t>(j), &f.gyr, &f.alpha);
       sg_->apply(get_acc, static_cast<std::ptrdiff_t>(j), &f.acc, static_cast<Vec3<S>*>(nullptr));
     }
-    if (i < 2 * margin) {
-      return true;
-    }
-    // Low-pass around c = j - fir_half (= i - margin), the centres preprocess() uses: margin + k * factor.
-    const std::size_t c = i - margin;
-    if ((c - margin) % static_cast<std::size_t>(factor_) != 0) {
-      return true;
-    }
-    KinFrame<S> out;
-    for (std::size_t s = 0; s < kImuCount; ++s) {
-      ImuKin<S>& o = out.imu[s];
-      if (fir_half_ == 0) {
-        const Filtered& f = filt_[c % filt_len][s];
-        o.acc_mps2 = f.acc;
-        o.gyr_rad_s = f.gyr;
-        o.alpha_rad_s2 = f.alpha;
-      } else {
-        Vec3<S> acc = Vec3<S>::Zero();
-        Vec3<S> gyr = Vec3<S>::Zero();
-        Vec3<S> alpha = Vec3<S>::Zero();
-        for (int k = -fir_half_; k <= fir_half_; ++k) {
-          const Filtered& f = filt_[static_cast<std::size_t>(static_cast<std::ptrdiff_t>(c) + k) % filt_len][s];
-          const S w = fir_->weight(k);
-          acc += w * f.acc;
-          gyr += w * f.gyr;
-          alpha += w * f.alpha;
-        }
-        o.acc_mps2 = acc;
-        o.gyr_rad_s = gyr;
-        o.alpha_rad_s2 = alpha;
+    if (fir_half_ == 0) {
+      // No decimation: every smoothed sample is a frame.
+      KinFrame<S> out;
+      for (std::size_t s = 0; s < kImuCount; ++s) {
+        const Filtered& f = filt_now_[s];
+        out.imu[s].acc_mps2 = f.acc;
+        out.imu[s].gyr_rad_s = f.gyr;
+        out.imu[s].alpha_rad_s2 = f.alpha;
+        out.imu[s].q_gs = quat_[j % (margin + 1)][s];
       }
-      o.q_gs = quat_[c % (margin + 1)][s];
+      emit(out);
+      return true;
     }
-    clipped_ += pack(out, &frames_[size_]);
-    ++size_;
+    // Low-pass and decimation, polyphase: the smoothed sample j is added with weight w(j - c) into every frame
+    // centre c within +-fir_half of it, so only the open centres are stored (21 of them), not the filter's 101
+    // inputs. Centres are preprocess()'s, margin + k * factor; the terms are added in the same order (j rising).
+    const auto f_half = static_cast<std::size_t>(fir_half_);
+    if (j + f_half == next_centre_) {
+      Pending& p = pending_[(pending_head_ + pending_count_) % kPending];
+      p.centre = next_centre_;
+      for (Filtered& f : p.sum) {  // Eigen's default constructor leaves values unset: {} would not zero them
+        f.acc.setZero();
+        f.gyr.setZero();
+        f.alpha.setZero();
+      }
+      ++pending_count_;
+      next_centre_ += static_cast<std::size_t>(factor_);
+    }
+    for (std::size_t k = 0; k < pending_count_; ++k) {
+      Pending& p = pending_[(pending_head_ + k) % kPending];
+      const S w = fir_->weight(static_cast<int>(static_cast<std::ptrdiff_t>(j) - static_cast<std::ptrdiff_t>(p.centre)));
+      for (std::size_t s = 0; s < kImuCount; ++s) {
+        p.sum[s].acc += w * filt_now_[s].acc;
+        p.sum[s].gyr += w * filt_now_[s].gyr;
+        p.sum[s].alpha += w * filt_now_[s].alpha;
+      }
+    }
+    if (pending_count_ > 0 && pending_[pending_head_].centre + f_half == j) {
+      const Pending& p = pending_[pending_head_];
+      KinFrame<S> out;
+      for (std::size_t s = 0; s < kImuCount; ++s) {
+        out.imu[s].acc_mps2 = p.sum[s].acc;
+        out.imu[s].gyr_rad_s = p.sum[s].gyr;
+        out.imu[s].alpha_rad_s2 = p.sum[s].alpha;
+        out.imu[s].q_gs = quat_[p.centre % (margin + 1)][s];  // written at sample c, overwritten at c + margin + 1
+      }
+      pending_head_ = (pending_head_ + 1) % kPending;
+      --pending_count_;
+      emit(out);
+    }
     return true;
   }
 
@@ -304,7 +323,23 @@ class WindowBuilder {
   std::size_t size_ = 0;
   std::uint32_t clipped_ = 0;
   std::array<std::array<Raw, kImuCount>, static_cast<std::size_t>(2 * kMaxSgHalf + 1)> raw_{};
-  std::array<std::array<Filtered, kImuCount>, static_cast<std::size_t>(2 * kMaxFirHalf + 1)> filt_{};
+  struct Pending {
+    std::size_t centre = 0;
+    std::array<Filtered, kImuCount> sum{};
+  };
+  /// Open frame centres: at most 2 * fir_half / factor + 1, which is 21 for preprocess()'s 10 taps per step.
+  static constexpr std::size_t kPending = 21;
+
+  void emit(const KinFrame<S>& out) noexcept {
+    clipped_ += pack(out, &frames_[size_]);
+    ++size_;
+  }
+
+  std::array<Filtered, kImuCount> filt_now_{};  // the smoothed sample just computed
+  std::array<Pending, kPending> pending_{};
+  std::size_t pending_head_ = 0;
+  std::size_t pending_count_ = 0;
+  std::size_t next_centre_ = 0;
   std::array<std::array<Quat<S>, kImuCount>, static_cast<std::size_t>(kMaxSgHalf + kMaxFirHalf + 1)> quat_{};
   std::array<PackedFrame, kCapacity> frames_{};
 };

@@ -107,11 +107,14 @@ template <typename S>
 
 /// Accumulates 1/2 sum rho, J^T W J and J^T W r. Sums are taken in chunks so that float keeps its precision over
 /// windows of many thousand samples (the rounding error grows with the chunk count, not the sample count).
-template <typename S, int N>
+/// kJacobian = false keeps the cost only (no N x N storage): the solver's trial evaluations, whose cost is bitwise
+/// the one a full accumulator would give, because the cost path is the same code.
+template <typename S, int N, bool kJacobian = true>
 class NormalEquations {
  public:
-  using Hessian = MatN<S, N>;
-  using Gradient = VecN<S, N>;
+  static constexpr int kStored = kJacobian ? N : 1;
+  using Hessian = MatN<S, kStored>;
+  using Gradient = VecN<S, kStored>;
 
   NormalEquations() noexcept { reset(true, Loss::kTrivial, S(1)); }
 
@@ -163,23 +166,28 @@ class NormalEquations {
     const LossValue<S> lv = evaluate_loss(loss_, loss_scale_, s);
     chunk_cost_ += S(0.5) * lv.rho;
     count_ += static_cast<std::uint32_t>(M);
-    if (wants_jacobian_) {
-      if (!j.allFinite()) {
-        finite_ = false;
-        return;
-      }
-      const MatN<S, kCols> h = lv.weight * (j.transpose() * j);
-      const VecN<S, kCols> g = lv.weight * (j.transpose() * r);
-      for (int a = 0; a < kCols; ++a) {
-        const int ra = cols[static_cast<std::size_t>(a)];
-        chunk_jtr_(ra) += g(a);
-        for (int b = 0; b < kCols; ++b) {
-          const int cb = cols[static_cast<std::size_t>(b)];
-          if (ra <= cb) {  // only the upper triangle is accumulated
-            chunk_jtj_(ra, cb) += h(a, b);
+    if constexpr (kJacobian) {
+      if (wants_jacobian_) {
+        if (!j.allFinite()) {
+          finite_ = false;
+          return;
+        }
+        const MatN<S, kCols> h = lv.weight * (j.transpose() * j);
+        const VecN<S, kCols> g = lv.weight * (j.transpose() * r);
+        for (int a = 0; a < kCols; ++a) {
+          const int ra = cols[static_cast<std::size_t>(a)];
+          chunk_jtr_(ra) += g(a);
+          for (int b = 0; b < kCols; ++b) {
+            const int cb = cols[static_cast<std::size_t>(b)];
+            if (ra <= cb) {  // only the upper triangle is accumulated
+              chunk_jtj_(ra, cb) += h(a, b);
+            }
           }
         }
       }
+    } else {
+      (void)j;
+      (void)cols;
     }
     if (++in_chunk_ == kChunk) {
       fold_chunk();
@@ -193,8 +201,10 @@ class NormalEquations {
   /// Folds the open chunk into the totals; call before reading.
   void finish() noexcept {
     fold_chunk();
-    // Only the upper triangle was accumulated.
-    jtj_.template triangularView<Eigen::StrictlyLower>() = jtj_.transpose();
+    if constexpr (kJacobian) {
+      // Only the upper triangle was accumulated.
+      jtj_.template triangularView<Eigen::StrictlyLower>() = jtj_.transpose();
+    }
   }
 
   [[nodiscard]] const Hessian& jtj() const noexcept { return jtj_; }
@@ -202,7 +212,10 @@ class NormalEquations {
   [[nodiscard]] S cost() const noexcept { return cost_; }
   [[nodiscard]] std::uint32_t residual_count() const noexcept { return count_; }
   [[nodiscard]] bool finite() const noexcept {
-    return finite_ && std::isfinite(cost_) && jtr_.allFinite() && jtj_.allFinite();
+    if constexpr (kJacobian) {
+      return finite_ && std::isfinite(cost_) && jtr_.allFinite() && jtj_.allFinite();
+    }
+    return finite_ && std::isfinite(cost_);
   }
 
  private:
@@ -218,15 +231,19 @@ class NormalEquations {
     const LossValue<S> lv = robust ? evaluate_loss(loss_, loss_scale_, s) : LossValue<S>{s, S(1)};
     chunk_cost_ += S(0.5) * lv.rho;
     count_ += static_cast<std::uint32_t>(M);
-    if (wants_jacobian_ && j != nullptr) {
-      if (!j->allFinite()) {
-        finite_ = false;
-        return;
+    if constexpr (kJacobian) {
+      if (wants_jacobian_ && j != nullptr) {
+        if (!j->allFinite()) {
+          finite_ = false;
+          return;
+        }
+        const S w = lv.weight;
+        chunk_jtj_.template selfadjointView<Eigen::Upper>().rankUpdate(j->transpose(), w);
+        const VecN<S, N> jtr = j->transpose() * r;
+        chunk_jtr_ += w * jtr;
       }
-      const S w = lv.weight;
-      chunk_jtj_.template selfadjointView<Eigen::Upper>().rankUpdate(j->transpose(), w);
-      const VecN<S, N> jtr = j->transpose() * r;
-      chunk_jtr_ += w * jtr;
+    } else {
+      (void)j;
     }
     if (++in_chunk_ == kChunk) {
       fold_chunk();
@@ -257,12 +274,18 @@ class NormalEquations {
   S loss_scale_ = S(1);
 };
 
-/// The solver. Holds its workspace (two accumulators) as members: construct once, solve many times.
+/// The solver. Holds its workspace as members: construct once, solve many times. One full accumulator (J^T J,
+/// J^T r, cost) at the current point and a cost-only one for trial points: a trial that is accepted is evaluated
+/// again with its Jacobian. That costs one extra evaluation per accepted step and saves two N x N matrices,
+/// which on the hub (N = 51 in float) is 21 KB of its 128 KB of RAM. The iterates are those a full trial
+/// accumulator would give, bit for bit (the cost of a point does not depend on which accumulator summed it), except
+/// that a point with a finite cost and a non-finite Jacobian now ends the solve with kNonFinite at the last good x.
 template <typename S, int N>
 class LevenbergMarquardt {
  public:
   using Params = VecN<S, N>;
   using Accumulator = NormalEquations<S, N>;
+  using CostAccumulator = NormalEquations<S, N, false>;
 
   explicit LevenbergMarquardt(const Options<S>& options = Options<S>()) noexcept : options_(options) {}
 
@@ -273,21 +296,19 @@ class LevenbergMarquardt {
   template <typename Problem>
   Summary<S> solve(const Problem& problem, Params& x) noexcept {
     Summary<S> summary;
-    Accumulator* current = &a_;
-    Accumulator* trial = &b_;
-    evaluate(problem, x, *current);
-    last_ = current;
-    summary.residual_count = current->residual_count();
-    if (current->residual_count() == 0) {
+    Accumulator& current = a_;
+    evaluate(problem, x, current);
+    summary.residual_count = current.residual_count();
+    if (current.residual_count() == 0) {
       summary.status = Status::kNoResiduals;
       return summary;
     }
-    if (!current->finite()) {
+    if (!current.finite()) {
       summary.status = Status::kNonFinite;
       return summary;
     }
-    summary.initial_cost = current->cost();
-    summary.final_cost = current->cost();
+    summary.initial_cost = current.cost();
+    summary.final_cost = current.cost();
 
     S lambda = options_.initial_damping;
     S nu = S(2);
@@ -295,7 +316,7 @@ class LevenbergMarquardt {
     summary.status = Status::kMaxIterations;
     for (int iter = 0; iter < options_.max_iterations; ++iter) {
       summary.iterations = iter + 1;
-      const VecN<S, N>& g = current->jtr();
+      const VecN<S, N>& g = current.jtr();
       summary.gradient_max_norm = g.cwiseAbs().maxCoeff();
       if (summary.gradient_max_norm <= options_.gradient_tolerance) {
         summary.status = Status::kConvergedGradient;
@@ -304,25 +325,26 @@ class LevenbergMarquardt {
       }
       // Marquardt scaling: damping proportional to each parameter's own curvature, with a floor so that a
       // parameter without information still gets a well-posed (small) step.
-      VecN<S, N> diag = current->jtj().diagonal().cwiseMax(kMinDiagonal * current->jtj().diagonal().maxCoeff());
+      VecN<S, N> diag = current.jtj().diagonal().cwiseMax(kMinDiagonal * current.jtj().diagonal().maxCoeff());
       diag = diag.cwiseMax(std::numeric_limits<S>::min());
-      MatN<S, N> a = current->jtj();
-      a.diagonal() += lambda * diag;
       Params dx = Params::Zero();
       bool solved = false;
-      if constexpr (N == 1) {
-        // LDLT's pivot swap is dead code for a 1x1 system, yet GCC 12 -O3 flags it with -Warray-bounds.
-        solved = a(0, 0) > S(0);
-        if (solved) {
-          dx(0) = -g(0) / a(0, 0);
-        }
-      } else {
-        // In place: the factor overwrites the damped copy, which saves an N x N matrix of stack (10 KB at the
-        // extended model's N = 51 in float: on the hub that is a tenth of the RAM).
-        const Eigen::LDLT<Eigen::Ref<MatN<S, N>>> ldlt(a);
-        solved = ldlt.info() == Eigen::Success;
-        if (solved) {
-          dx = ldlt.solve(-g);
+      {
+        MatN<S, N> a = current.jtj();
+        a.diagonal() += lambda * diag;
+        if constexpr (N == 1) {
+          // LDLT's pivot swap is dead code for a 1x1 system, yet GCC 12 -O3 flags it with -Warray-bounds.
+          solved = a(0, 0) > S(0);
+          if (solved) {
+            dx(0) = -g(0) / a(0, 0);
+          }
+        } else {
+          // In place: the factor overwrites the damped copy, which saves another N x N matrix of stack.
+          const Eigen::LDLT<Eigen::Ref<MatN<S, N>>> ldlt(a);
+          solved = ldlt.info() == Eigen::Success;
+          if (solved) {
+            dx = ldlt.solve(-g);
+          }
         }
       }
       solved = solved && dx.allFinite();
@@ -340,19 +362,27 @@ class LevenbergMarquardt {
         break;
       }
       const Params x_new = x + dx;
-      evaluate(problem, x_new, *trial);
+      trial_.reset(false, options_.loss, options_.loss_scale);
+      problem.evaluate(x_new, trial_);
+      trial_.finish();
       // Predicted decrease of the local quadratic model: -(g.dx + 1/2 dx' H dx) = 1/2 dx'(lambda D dx - g).
       const S predicted = S(0.5) * dx.dot(lambda * diag.cwiseProduct(dx) - g);
-      const S actual = current->cost() - trial->cost();
-      if (trial->finite() && predicted > S(0) && actual > S(0)) {
+      const S actual = current.cost() - trial_.cost();
+      if (trial_.finite() && predicted > S(0) && actual > S(0)) {
         const S rho = actual / predicted;
-        const S relative_decrease = actual / current->cost();
-        rejections = 0;
+        const S relative_decrease = actual / current.cost();
+        const Params x_old = x;
         x = x_new;
-        Accumulator* t = current;
-        current = trial;
-        trial = t;
-        summary.final_cost = current->cost();
+        evaluate(problem, x, current);
+        if (!current.finite()) {
+          // The cost was finite but a Jacobian is not: x_new is unusable after all. Back to the old point.
+          x = x_old;
+          evaluate(problem, x, current);
+          summary.status = Status::kNonFinite;
+          break;
+        }
+        rejections = 0;
+        summary.final_cost = current.cost();
         const S f = S(2) * rho - S(1);
         lambda *= std::max(S(1) / S(3), S(1) - f * f * f);
         nu = S(2);
@@ -364,7 +394,7 @@ class LevenbergMarquardt {
         // First rejection at this point, with the damping the last accepted step left: if even the local model
         // promises no relative decrease worth having, x is a minimum up to rounding (float meets this well
         // before any gradient tolerance can be met).
-        if (rejections == 0 && predicted <= options_.cost_tolerance * current->cost()) {
+        if (rejections == 0 && predicted <= options_.cost_tolerance * current.cost()) {
           summary.status = Status::kConvergedCost;
           break;
         }
@@ -376,14 +406,13 @@ class LevenbergMarquardt {
         }
       }
     }
-    summary.gradient_max_norm = current->jtr().cwiseAbs().maxCoeff();
-    summary.residual_count = current->residual_count();
-    last_ = current;
+    summary.gradient_max_norm = current.jtr().cwiseAbs().maxCoeff();
+    summary.residual_count = current.residual_count();
     return summary;
   }
 
   /// Normal equations at the returned x (J^T W J, J^T W r, cost), for covariance and observability.
-  [[nodiscard]] const Accumulator& normal_equations() const noexcept { return *last_; }
+  [[nodiscard]] const Accumulator& normal_equations() const noexcept { return a_; }
 
  private:
   static constexpr S kMinDiagonal = S(1e-9);
@@ -397,8 +426,7 @@ class LevenbergMarquardt {
 
   Options<S> options_;
   Accumulator a_;
-  Accumulator b_;
-  const Accumulator* last_ = &a_;
+  CostAccumulator trial_;
 };
 
 }  // namespace legcal::solver
