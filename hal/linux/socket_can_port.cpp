@@ -9,6 +9,7 @@
 #include <net/if.h>
 #include <sys/ioctl.h>
 #include <sys/socket.h>
+#include <sys/uio.h>
 #include <unistd.h>
 
 namespace legcal::hal::linux_port {
@@ -48,10 +49,16 @@ Expected<std::unique_ptr<SocketCanPort>, Error> SocketCanPort::open(const char* 
   }
   const bool fd_capable = ifr.ifr_mtu == static_cast<int>(CANFD_MTU);
   if (fd_capable) {
-    const int on = 1;
-    if (::setsockopt(fd, SOL_CAN_RAW, CAN_RAW_FD_FRAMES, &on, sizeof on) != 0) {
+    const int fd_on = 1;
+    if (::setsockopt(fd, SOL_CAN_RAW, CAN_RAW_FD_FRAMES, &fd_on, sizeof fd_on) != 0) {
       return fail(fd, Error::kIo);
     }
+  }
+  // The kernel counts frames it dropped because this socket's receive queue was full and hands the count to
+  // recvmsg as a control message: without it a reader that falls behind loses frames without a trace.
+  const int on = 1;
+  if (::setsockopt(fd, SOL_SOCKET, SO_RXQ_OVFL, &on, sizeof on) != 0) {
+    return fail(fd, Error::kIo);
   }
   sockaddr_can addr{};
   addr.can_family = AF_CAN;
@@ -107,7 +114,14 @@ Result<void> SocketCanPort::send(const proto::CanFrame& frame) noexcept {
 Result<bool> SocketCanPort::receive(proto::CanFrame* out) noexcept {
   for (;;) {
     canfd_frame in{};
-    const ssize_t n = ::read(fd_, &in, sizeof in);
+    iovec iov{&in, sizeof in};
+    alignas(cmsghdr) char control[CMSG_SPACE(sizeof(std::uint32_t))];
+    msghdr msg{};
+    msg.msg_iov = &iov;
+    msg.msg_iovlen = 1;
+    msg.msg_control = control;
+    msg.msg_controllen = sizeof control;
+    const ssize_t n = ::recvmsg(fd_, &msg, 0);
     if (n < 0) {
       if (errno == EINTR) {
         continue;
@@ -117,6 +131,11 @@ Result<bool> SocketCanPort::receive(proto::CanFrame* out) noexcept {
       }
       last_errno_ = errno;
       return make_unexpected(errno == ENETDOWN || errno == ENODEV ? Error::kDisconnected : Error::kIo);
+    }
+    for (cmsghdr* c = CMSG_FIRSTHDR(&msg); c != nullptr; c = CMSG_NXTHDR(&msg, c)) {
+      if (c->cmsg_level == SOL_SOCKET && c->cmsg_type == SO_RXQ_OVFL) {
+        std::memcpy(&dropped_frames_, CMSG_DATA(c), sizeof dropped_frames_);
+      }
     }
     const bool fd_frame = n == static_cast<ssize_t>(CANFD_MTU);
     if (!fd_frame && n != static_cast<ssize_t>(CAN_MTU)) {

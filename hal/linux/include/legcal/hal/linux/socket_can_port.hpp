@@ -1,6 +1,7 @@
 // A raw SocketCAN socket as the hub's CAN port (the Linux hub; in the HIL guest vcan0 or an emulated SJA1000).
 #pragma once
 
+#include <cstdint>
 #include <memory>
 
 #include "legcal/hal/can_port.hpp"
@@ -24,6 +25,9 @@ class SocketCanPort final : public CanPort {
   [[nodiscard]] bool fd_capable() const noexcept override { return fd_capable_; }
 
   [[nodiscard]] int last_errno() const noexcept { return last_errno_; }
+  /// Frames the kernel dropped because this socket's receive queue was full (SO_RXQ_OVFL; a reader that fell
+  /// behind), as of the last frame received. Wraps at 2^32.
+  [[nodiscard]] std::uint32_t dropped_frames() const noexcept { return dropped_frames_; }
 
  private:
   SocketCanPort(int fd, bool fd_capable) noexcept : fd_(fd), fd_capable_(fd_capable) {}
@@ -31,6 +35,7 @@ class SocketCanPort final : public CanPort {
   int fd_;
   bool fd_capable_;
   int last_errno_ = 0;
+  std::uint32_t dropped_frames_ = 0;
 };
 
 }  // namespace legcal::hal::linux_port
