@@ -25,3 +25,8 @@ endif()
 
 # Firmware code against the hal/sim emulators (and the Linux ports where they build).
 add_subdirectory(firmware)
+
+# Hardware in the loop: the Linux ports in a QEMU guest booted from Debian's kernel (tests/hil/run.sh).
+if(TARGET legcal_hal_linux)
+  add_subdirectory(hil)
+endif()

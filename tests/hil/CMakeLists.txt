@@ -1,0 +1,15 @@
+# Guest-side HIL tests: the hal/linux ports against the real kernel CAN, uhid and USB gadget stacks. The binary
+# runs inside the QEMU guest that tests/hil/run.sh boots (it reaches the binary over the host's / shared read
+# only); on a host without vcan/uhid/gadget support every case skips. The hil.* tests boot one guest per path.
+find_package(Threads REQUIRED)
+add_executable(legcal_hil_tests can_vcan_test.cpp can_sja1000_test.cpp usb_gadget_test.cpp uhid_test.cpp)
+target_link_libraries(legcal_hil_tests PRIVATE legcal_hal_linux legcal::common GTest::gtest_main Threads::Threads
+                      legcal_warnings)
+
+foreach(t IN ITEMS can_fd_vcan can_sja1000 usb_gadget uhid)
+  add_test(NAME hil.${t} COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/run.sh --bin $<TARGET_FILE:legcal_hil_tests>
+                                 --cache ${PROJECT_BINARY_DIR}/hil ${t})
+  # Skipped (77) only when qemu-system-x86_64 is missing. The first run downloads the kernel and builds the
+  # initramfs (cached in build/debug/hil; prepare.sh holds a lock, so parallel runs do it once).
+  set_tests_properties(hil.${t} PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300 LABELS hil)
+endforeach()
