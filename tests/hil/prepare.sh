@@ -42,20 +42,30 @@ MODULES=(virtio_pci 9p 9pnet_virtio vcan can can-raw can-dev sja1000 kvaser_pci 
 exec 9>"$CACHE/.lock"
 flock 9
 
-# 1. Resolve and fetch the kernel package.
-pkg="$(apt-cache depends linux-image-amd64 2>/dev/null |
-       sed -n 's/.*Depends: \(linux-image-[0-9].*-amd64\)$/\1/p' | head -n1 || true)"
+# 1. Resolve and fetch the kernel package. apt-cache takes seconds here, so its answer is kept for 6 hours
+#    (resolved.txt; LEGCAL_HIL_REFRESH=1 asks again at once).
+pkg=""
+ver=""
+if [ -z "${LEGCAL_HIL_REFRESH:-}" ] && [ -n "$(find "$CACHE/resolved.txt" -mmin -360 2>/dev/null)" ]; then
+  read -r pkg ver <"$CACHE/resolved.txt" || true
+fi
+if [ -z "$pkg" ] || [ ! -f "$CACHE/${pkg}_${ver}/vmlinux" ]; then
+  pkg="$(apt-cache depends linux-image-amd64 2>/dev/null |
+         sed -n 's/.*Depends: \(linux-image-[0-9].*-amd64\)$/\1/p' | head -n1 || true)"
+  if [ -n "$pkg" ]; then
+    ver="$(apt-cache policy "$pkg" 2>/dev/null | sed -n 's/^ *Candidate: *//p' | head -n1)"
+    [ -n "$ver" ] && [ "$ver" != "(none)" ] || die "apt knows $pkg but has no candidate version (run apt-get update)"
+  fi
+fi
 kdir=""
 if [ -n "$pkg" ]; then
-  ver="$(apt-cache policy "$pkg" 2>/dev/null | sed -n 's/^ *Candidate: *//p' | head -n1)"
-  [ -n "$ver" ] && [ "$ver" != "(none)" ] || die "apt knows $pkg but has no candidate version (run apt-get update)"
   kdir="$CACHE/${pkg}_${ver}"
   if [ ! -f "$kdir/vmlinux" ]; then
     log "downloading $pkg $ver"
     rm -rf "$kdir.tmp"
     mkdir -p "$kdir.tmp"
     # apt-get download needs no root; as root it warns that the _apt sandbox cannot write here (harmless).
-    (cd "$kdir.tmp" && apt-get download "$pkg=$ver" 2>&1 | grep -v "unsandboxed as root" >&2) ||
+    (cd "$kdir.tmp" && apt-get download "$pkg=$ver" 2>&1 | { grep -v "unsandboxed as root" >&2 || true; }) ||
       die "apt-get download $pkg=$ver failed (a stale package index? run apt-get update)"
     deb="$(ls "$kdir.tmp"/*.deb)"
     mkdir -p "$kdir.tmp/x"
@@ -73,6 +83,7 @@ if [ -n "$pkg" ]; then
     # Older kernels of this cache are of no further use.
     find "$CACHE" -mindepth 1 -maxdepth 1 -type d -name 'linux-image-*' ! -path "$kdir" -exec rm -rf {} +
   fi
+  [ -f "$CACHE/resolved.txt" ] && [ "$(cat "$CACHE/resolved.txt")" = "$pkg $ver" ] || echo "$pkg $ver" >"$CACHE/resolved.txt"
 else
   kdir="$(ls -d "$CACHE"/linux-image-*/ 2>/dev/null | sort -V | tail -n1 || true)"
   kdir="${kdir%/}"

@@ -79,7 +79,8 @@ if [ -z "$result" ]; then
   exit 1
 fi
 # isa-debug-exit: QEMU exits with 2 * status + 1; a guest that fell back to poweroff -f makes it exit 0.
-if [ $((rc % 2)) -eq 1 ] && [ $(((rc - 1) / 2)) -ne "$result" ]; then
+port_result=$((result > 127 ? 127 : result))
+if [ $((rc % 2)) -eq 1 ] && [ $(((rc - 1) / 2)) -ne "$port_result" ]; then
   echo "[hil] $test_name: exit port said $(((rc - 1) / 2)) but the result line said $result" >&2
   exit 1
 fi
