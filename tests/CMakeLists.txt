@@ -24,3 +24,7 @@ else()
   endforeach()
 endif()
 
+# Hardware in the loop: the Linux ports in a QEMU guest booted from Debian's kernel (tests/hil/run.sh).
+if(TARGET legcal_hal_linux)
+  add_subdirectory(hil)
+endif()
