@@ -1,0 +1,408 @@
+#include "legcal/boards/host_board.hpp"
+
+#include <atomic>
+#include <cerrno>
+#include <csignal>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <thread>
+
+#include <poll.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include "legcal/fw/lever_arm_nv.hpp"
+#include "legcal/hal/linux/file_nv_storage.hpp"
+
+namespace legcal::boards {
+namespace {
+
+volatile std::sig_atomic_t g_stop = 0;
+
+extern "C" void on_stop_signal(int /*signal*/) {
+  g_stop = 1;
+}
+
+void install_signal_handlers() {
+  struct sigaction sa {};
+  sa.sa_handler = on_stop_signal;
+  sigemptyset(&sa.sa_mask);
+  sa.sa_flags = 0;  // no SA_RESTART: a signal wakes the loop's poll() at once
+  sigaction(SIGINT, &sa, nullptr);
+  sigaction(SIGTERM, &sa, nullptr);
+  std::signal(SIGPIPE, SIG_IGN);  // the socket ports send with MSG_NOSIGNAL; this covers the rest
+}
+
+timespec to_timespec(std::uint64_t us) {
+  timespec ts{};
+  ts.tv_sec = static_cast<time_t>(us / 1000000U);
+  ts.tv_nsec = static_cast<long>((us % 1000000U) * 1000U);
+  return ts;
+}
+
+/// mkdir -p, mode 0770 for what it creates (the socket directory is shared with legcald's group).
+bool make_dirs(const std::string& dir, std::string* error) {
+  std::string partial;
+  std::size_t pos = 0;
+  while (pos != std::string::npos) {
+    pos = dir.find('/', pos + 1);
+    partial = dir.substr(0, pos);
+    if (partial.empty()) {
+      continue;
+    }
+    if (::mkdir(partial.c_str(), 0770) != 0 && errno != EEXIST) {
+      *error = "cannot create directory " + partial + ": " + std::strerror(errno);
+      return false;
+    }
+  }
+  return true;
+}
+
+std::string dirname_of(const std::string& path) {
+  const std::size_t slash = path.rfind('/');
+  return slash == std::string::npos || slash == 0 ? std::string() : path.substr(0, slash);
+}
+
+}  // namespace
+
+bool stop_requested() noexcept {
+  return g_stop != 0;
+}
+
+// ---- clock ---------------------------------------------------------------------------------------------------
+
+std::uint64_t HostClock::now_us() const noexcept {
+  if (mode_ == TimeMode::kVirtual) {
+    return virtual_us_;
+  }
+  const auto d = std::chrono::steady_clock::now() - origin_;
+  return static_cast<std::uint64_t>(std::chrono::duration_cast<std::chrono::microseconds>(d).count());
+}
+
+void HostClock::delay_us(std::uint32_t us) noexcept {
+  if (mode_ == TimeMode::kVirtual) {
+    virtual_us_ += us;
+    return;
+  }
+  // At least us: sleep_for may wake early on a signal, so sleep to the deadline.
+  const std::uint64_t until = now_us() + us;
+  for (std::uint64_t now = now_us(); now < until; now = now_us()) {
+    std::this_thread::sleep_for(std::chrono::microseconds(until - now));
+  }
+}
+
+void HostClock::advance_to(std::uint64_t t_us) noexcept {
+  if (mode_ == TimeMode::kVirtual && t_us > virtual_us_) {
+    virtual_us_ = t_us;
+  }
+}
+
+// ---- paths -----------------------------------------------------------------------------------------------------
+
+std::string default_sim_dir() {
+  const char* xdg = std::getenv("XDG_RUNTIME_DIR");
+  return xdg != nullptr && *xdg != '\0' ? std::string(xdg) + "/legcal/sim" : std::string("/run/legcal/sim");
+}
+
+std::uint64_t serial_from_seed(std::uint64_t seed) noexcept {
+  return 0x4C43'0000'0000'0000ULL | (seed & 0x0000'FFFF'FFFF'FFFFULL);
+}
+
+std::string serial_hex(std::uint64_t serial) {
+  char buf[17];
+  std::snprintf(buf, sizeof buf, "%016llx", static_cast<unsigned long long>(serial));
+  return buf;
+}
+
+std::string default_socket_path(std::uint64_t serial, bool can) {
+  return default_sim_dir() + "/" + serial_hex(serial) + (can ? ".can.sock" : ".hid.sock");
+}
+
+// ---- local socket port ---------------------------------------------------------------------------------------
+
+std::unique_ptr<LocalSocketPort> LocalSocketPort::open(const Settings& settings, std::string* error) {
+  const std::string dir = dirname_of(settings.path);
+  if (!dir.empty() && !make_dirs(dir, error)) {
+    return nullptr;
+  }
+  std::unique_ptr<LocalSocketPort> p(new LocalSocketPort(settings));
+  const auto listening = p->server_.listen(settings.path);
+  if (!listening) {
+    *error = "cannot listen on " + settings.path + ": " + hal::to_string(listening.error()) +
+             (listening.error() == hal::Error::kInvalidArgument ? " (path empty or longer than 107 bytes)" : "");
+    return nullptr;
+  }
+  if (settings.can) {
+    p->can_ = std::make_unique<hal::sim::SocketCanPort>(p->server_, settings.can_fd);
+    p->can_link_ = std::make_unique<fw::CanLink>(
+        *p->can_, settings.node_id, settings.can_fd ? proto::CanFormat::kFd : proto::CanFormat::kClassic);
+    p->link_ = p->can_link_.get();
+  } else {
+    p->hid_ = std::make_unique<hal::sim::SocketHidEndpoint>(p->server_);
+    p->hid_link_ = std::make_unique<fw::HidLink>(*p->hid_);
+    p->link_ = p->hid_link_.get();
+  }
+  return p;
+}
+
+void LocalSocketPort::wait_input(std::uint64_t timeout_us) noexcept {
+  std::array<pollfd, 2> fds{};
+  nfds_t n = 0;
+  for (const int fd : {server_.listen_fd(), server_.peer_fd()}) {
+    if (fd >= 0) {
+      fds[n].fd = fd;
+      fds[n].events = POLLIN;
+      ++n;
+    }
+  }
+  const timespec ts = to_timespec(timeout_us);
+  (void)::ppoll(fds.data(), n, &ts, nullptr);
+}
+
+bool LocalSocketPort::wait_writable(std::uint64_t timeout_us) noexcept {
+  if (!server_.connected()) {
+    return true;  // nothing to send to: the link drops the packets, and counts them
+  }
+  pollfd fd{};
+  fd.fd = server_.peer_fd();
+  fd.events = POLLOUT;
+  const timespec ts = to_timespec(timeout_us);
+  // A SOCK_SEQPACKET peer is writable while its send buffer is less than a quarter full (unix_writable), which is
+  // room for far more than one SampleFrame.
+  return ::ppoll(&fd, 1, &ts, nullptr) == 1 && (fd.revents & POLLOUT) != 0;
+}
+
+std::string LocalSocketPort::describe() const {
+  if (settings_.can) {
+    return std::string(settings_.can_fd ? "CAN FD" : "classic CAN") + " node " + std::to_string(settings_.node_id) +
+           " on local socket " + settings_.path;
+  }
+  return "HID on local socket " + settings_.path;
+}
+
+// ---- NV ----------------------------------------------------------------------------------------------------------
+
+/// A flash whose write-protect pin is asserted: reads work, every erase and program fails.
+class BoardNv::WriteProtected final : public hal::NvStorage {
+ public:
+  explicit WriteProtected(hal::NvStorage& inner) noexcept : inner_(inner) {}
+  [[nodiscard]] std::size_t size_bytes() const noexcept override { return inner_.size_bytes(); }
+  [[nodiscard]] std::size_t sector_size() const noexcept override { return inner_.sector_size(); }
+  [[nodiscard]] std::size_t program_unit() const noexcept override { return inner_.program_unit(); }
+  [[nodiscard]] hal::Result<void> read(std::size_t address, Span<std::uint8_t> out) noexcept override {
+    return inner_.read(address, out);
+  }
+  [[nodiscard]] hal::Result<void> erase_sector(std::size_t /*address*/) noexcept override {
+    return make_unexpected(hal::Error::kIo);
+  }
+  [[nodiscard]] hal::Result<void> program(std::size_t /*address*/, Span<const std::uint8_t> /*data*/) noexcept override {
+    return make_unexpected(hal::Error::kIo);
+  }
+
+ private:
+  hal::NvStorage& inner_;
+};
+
+BoardNv::BoardNv() = default;
+BoardNv::~BoardNv() = default;
+
+std::unique_ptr<BoardNv> BoardNv::open(const std::string& path, bool write_protected, std::string* error) {
+  std::unique_ptr<BoardNv> nv(new BoardNv());
+  nv->path_ = path;
+  if (path.empty()) {
+    // Two 4 KB sectors, as on the MCU image: the A/B slot store takes one sector per slot.
+    nv->ram_ = std::make_unique<hal::sim::FlashEmulator>(hal::sim::FlashGeometry{8192, 4096, 8});
+    nv->top_ = nv->ram_.get();
+  } else {
+    int err = 0;
+    auto file = hal::linux_port::FileNvStorage::open(path.c_str(), hal::linux_port::FileNvGeometry{}, &err);
+    if (!file) {
+      *error = "cannot use " + path + " as NV storage: " + hal::to_string(file.error()) +
+               (file.error() == hal::Error::kInvalidArgument ? " (a file of another size?)"
+                                                             : err != 0 ? std::string(" (") + std::strerror(err) + ")"
+                                                                        : std::string());
+      return nullptr;
+    }
+    nv->file_ = std::move(*file);
+    nv->top_ = nv->file_.get();
+  }
+  if (write_protected) {
+    nv->protected_ = std::make_unique<WriteProtected>(*nv->top_);
+    nv->top_ = nv->protected_.get();
+  }
+  return nv;
+}
+
+std::string BoardNv::describe() const {
+  std::string s = path_.empty() ? std::string("NV in RAM") : "NV file " + path_;
+  if (protected_) {
+    s += " (write-protected: lever-arm stores fail)";
+  }
+  return s;
+}
+
+// ---- options -------------------------------------------------------------------------------------------------
+
+void add_hub_options(CLI::App& app, HubOptions& o) {
+  app.add_option("--time", o.time,
+                 "real: the loop sleeps to each sample instant; virtual: the clock jumps to each instant, as fast as "
+                 "the host reads, and stands still while no host is connected")
+      ->check(CLI::IsMember({"real", "virtual"}))
+      ->capture_default_str();
+  app.add_option("--duration", o.duration_s, "Exit after this many seconds of hub time (0 = until SIGINT/SIGTERM)")
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
+  app.add_option("--serial", o.serial, "Device serial reported in DeviceInfo (default: derived from --seed)");
+  app.add_option("--nv", o.nv_path,
+                 "File holding the NV flash (lever arms survive restarts; created when missing). Default: RAM");
+  app.add_flag("--refuse-lever-arms", o.refuse_lever_arms,
+               "Write-protect the NV flash: SetLeverArms is Nacked with kStorageFailure");
+  app.add_flag("--stats", o.stats, "Print hub, link and driver counters on exit");
+}
+
+void add_can_options(CLI::App& app, SocketOptions& o) {
+  app.add_flag("--can-fd", o.can_fd, "CAN FD frames (64 bytes) instead of classic CAN");
+  app.add_option("--node-id", o.node_id, "CAN node id of the hub")->check(CLI::Range(1, 63))->capture_default_str();
+}
+
+void add_socket_options(CLI::App& app, SocketOptions& o, bool sim_board) {
+  auto* hid = app.add_option("--hid-socket", o.hid_socket,
+                             sim_board ? "Serve USB-HID reports on this local socket (default: " + default_sim_dir() +
+                                             "/<serial>.hid.sock)"
+                                       : std::string("Serve USB-HID reports on this local socket (the sim transport)"));
+  auto* can = app.add_option("--can-socket", o.can_socket, "Serve CAN frames on this local socket instead");
+  hid->excludes(can);
+  if (sim_board) {
+    add_can_options(app, o);
+  }
+}
+
+// ---- runner ----------------------------------------------------------------------------------------------------
+
+HubRunner::HubRunner(HostClock& clock, const std::array<fw::Imu*, kImuCount>& imus, LinkPort& port,
+                     hal::NvStorage& nv, const fw::BoardInfo& board, Hooks hooks)
+    : clock_(clock),
+      imus_(imus),
+      port_(port),
+      board_(board),
+      hooks_(std::move(hooks)),
+      nv_(std::make_unique<fw::LeverArmNv>(nv)),
+      recal_(std::make_unique<fw::Recalibrator>()) {}
+
+HubRunner::~HubRunner() = default;
+
+void HubRunner::build_hub() {
+  hub_.reset();
+  hub_ = std::make_unique<fw::Hub>(clock_, imus_, port_.link(), *nv_, *recal_, board_);
+  hub_->start();
+  if (hooks_.on_start) {
+    hooks_.on_start(*hub_);
+  }
+}
+
+int HubRunner::run(const RunSettings& settings) {
+  install_signal_handlers();
+  const char* name = settings.board_name.c_str();
+  if (!nv_->usable()) {
+    std::fprintf(stderr, "%s: the NV storage cannot hold two lever-arm slots\n", name);
+    return 2;
+  }
+  const bool virtual_time = clock_.mode() == TimeMode::kVirtual;
+  std::fprintf(stderr, "%s: serial %s, %s, %s time, %s\n", name, serial_hex(board_.serial).c_str(),
+               port_.describe().c_str(), virtual_time ? "virtual" : "real", settings.description.c_str());
+
+  // Real time: the solve takes seconds (under the sanitizers, tens of seconds), so it runs beside the sampler.
+  std::atomic<bool> worker_stop{false};
+  std::thread worker;
+  if (!virtual_time) {
+    worker = std::thread([this, &worker_stop]() {
+      while (!worker_stop.load(std::memory_order_relaxed)) {
+        if (!recal_->run_pending()) {
+          std::this_thread::sleep_for(std::chrono::milliseconds(5));
+        }
+      }
+    });
+  }
+
+  build_hub();
+  const std::uint64_t end_us = settings.duration_s > 0.0
+                                   ? static_cast<std::uint64_t>(settings.duration_s * 1e6 + 0.5)
+                                   : UINT64_MAX;
+  bool was_connected = false;
+  constexpr std::uint64_t kIdleWaitUs = 100000;
+  while (!stop_requested()) {
+    hub_->tick();
+    const std::uint64_t now = clock_.now_us();
+    if (hooks_.on_time) {
+      hooks_.on_time(now);
+    }
+    const bool connected = port_.host_connected();
+    if (connected != was_connected) {
+      std::fprintf(stderr, "%s: host %s at hub time %.3f s\n", name, connected ? "connected" : "disconnected",
+                   static_cast<double>(now) * 1e-6);
+      was_connected = connected;
+    }
+    if (hub_->reset_requested()) {
+      ++resets_;
+      std::fprintf(stderr, "%s: reset requested, restarting the application\n", name);
+      build_hub();
+      continue;
+    }
+    if (virtual_time) {
+      if (recal_->state() == fw::RecalState::kReady) {
+        (void)recal_->run_pending();
+        continue;  // the next tick hands the result over at the same instant
+      }
+      if (now >= end_us) {
+        break;
+      }
+      if (!connected) {
+        port_.wait_input(kIdleWaitUs);  // hub time stands still until a host is there
+        continue;
+      }
+      if (port_.tx_pending() || !port_.wait_writable(0)) {
+        (void)port_.wait_writable(kIdleWaitUs);  // the next tick drains the link's queue
+        continue;
+      }
+      clock_.advance_to(hub_->next_sample_us());
+    } else {
+      if (now >= end_us) {
+        break;
+      }
+      const std::uint64_t next = hub_->next_sample_us();
+      if (next > now) {
+        port_.wait_input(next - now);
+      }
+    }
+  }
+
+  worker_stop.store(true, std::memory_order_relaxed);
+  if (worker.joinable()) {
+    worker.join();
+  }
+  std::fprintf(stderr, "%s: stopped at hub time %.3f s (%s)\n", name, static_cast<double>(clock_.now_us()) * 1e-6,
+               stop_requested() ? "signal" : "duration reached");
+  if (settings.print_stats) {
+    print_stats(settings);
+  }
+  return 0;
+}
+
+void HubRunner::print_stats(const RunSettings& settings) const {
+  const char* name = settings.board_name.c_str();
+  const fw::HubStats& s = hub_->stats();
+  std::fprintf(stderr,
+               "%s: hub: samples %u overruns %u stale_reads %u commands %u nacks %u frames_not_sent %u "
+               "recalibrations %u internal_errors %u imu_errors %u/%u/%u resets %u\n",
+               name, s.samples, s.overruns, s.stale_reads, s.commands, s.nacks, s.frames_not_sent, s.recalibrations,
+               s.internal_errors, s.imu_errors[0], s.imu_errors[1], s.imu_errors[2], resets_);
+  const fw::LinkStats& l = port_.link().stats();
+  std::fprintf(stderr, "%s: link: packets_sent %u packets_dropped %u packets_received %u rx_errors %u port_errors %u\n",
+               name, l.packets_sent, l.packets_dropped, l.packets_received, l.rx_errors, l.port_errors);
+  if (hooks_.print_stats) {
+    hooks_.print_stats();
+  }
+}
+
+}  // namespace legcal::boards

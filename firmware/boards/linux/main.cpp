@@ -1,0 +1,359 @@
+// legcal-hub-linux: the hub application on a Linux-based hub, and in the HIL guest. The host link is SocketCAN
+// (--can IFNAME) or the HID function of a USB gadget (--hidg /dev/hidgN); the IMUs are either a replayed recording
+// (--replay, what the HIL guest uses: the raw chip counts of tests/target/make_hub_window.py) or, on a machine
+// without the SPI chips, the sim board's emulators. The local socket of the sim board is accepted too, so the
+// board can be exercised where there is neither a CAN interface nor a gadget.
+#include <algorithm>
+#include <cstdio>
+#include <cstring>
+#include <ctime>
+#include <exception>
+#include <fstream>
+#include <iterator>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include <CLI/CLI.hpp>
+#include <nlohmann/json.hpp>
+
+#include "legcal/boards/emulated_imus.hpp"
+#include "legcal/boards/host_board.hpp"
+#include "legcal/fw/replay_imu.hpp"
+#include "legcal/hal/linux/gadget_hid_endpoint.hpp"
+#include "legcal/hal/linux/socket_can_port.hpp"
+#include "legcal/io/file.hpp"
+
+namespace {
+
+namespace boards = legcal::boards;
+namespace fw = legcal::fw;
+namespace hal = legcal::hal;
+namespace proto = legcal::proto;
+
+constexpr const char* kName = "legcal-hub-linux";
+constexpr std::uint16_t kHwVersion = 0x0101;  // 1.1: the Linux hub
+
+/// f_hid holds one IN report at a time (EAGAIN until the host has polled it), where the MCU's USB stack has an IN
+/// FIFO: this queue stands in for that FIFO, so the two reports of a SampleFrame are not cut apart. The main loop
+/// flushes it every millisecond while it is not empty (LinkPort::tx_pending).
+class QueuedHidEndpoint final : public hal::HidEndpoint {
+ public:
+  static constexpr std::size_t kQueueReports = 64;
+
+  explicit QueuedHidEndpoint(hal::HidEndpoint& inner) noexcept : inner_(inner) {}
+
+  [[nodiscard]] hal::Result<void> send_report(legcal::Span<const std::uint8_t> report) noexcept override {
+    if (report.empty() || report.size() > proto::kHidReportSize) {
+      return legcal::make_unexpected(hal::Error::kInvalidArgument);
+    }
+    flush();
+    if (count_ == kQueueReports) {
+      return legcal::make_unexpected(hal::Error::kBusy);
+    }
+    Slot& s = queue_[(head_ + count_) % kQueueReports];
+    s.size = report.size();
+    std::copy(report.begin(), report.end(), s.bytes.begin());
+    ++count_;
+    flush();
+    return {};
+  }
+  [[nodiscard]] hal::Result<std::size_t> receive_report(legcal::Span<std::uint8_t> out) noexcept override {
+    flush();
+    return inner_.receive_report(out);
+  }
+  [[nodiscard]] bool connected() const noexcept override { return inner_.connected(); }
+  [[nodiscard]] bool pending() const noexcept { return count_ > 0; }
+
+  void flush() noexcept {
+    while (count_ > 0) {
+      const Slot& s = queue_[head_];
+      const auto sent = inner_.send_report(legcal::Span<const std::uint8_t>(s.bytes.data(), s.size));
+      if (!sent && sent.error() == hal::Error::kBusy) {
+        return;
+      }
+      // Sent, or the link is down: in both cases the report leaves the queue (stale data is not worth keeping).
+      head_ = (head_ + 1) % kQueueReports;
+      --count_;
+    }
+  }
+
+ private:
+  struct Slot {
+    std::array<std::uint8_t, proto::kHidReportSize> bytes{};
+    std::size_t size = 0;
+  };
+  hal::HidEndpoint& inner_;
+  std::array<Slot, kQueueReports> queue_{};
+  std::size_t head_ = 0;
+  std::size_t count_ = 0;
+};
+
+/// SocketCAN or the USB gadget. Neither exposes its descriptor, so waiting is sleeping: to the next sample
+/// instant, or 1 ms while the link still holds frames for the port.
+class LinuxPort final : public boards::LinkPort {
+ public:
+  static std::unique_ptr<LinuxPort> open_can(const std::string& ifname, bool fd, std::uint8_t node_id,
+                                             std::string* error) {
+    int err = 0;
+    auto port = hal::linux_port::SocketCanPort::open(ifname.c_str(), &err);
+    if (!port) {
+      *error = "cannot open CAN interface " + ifname + ": " + hal::to_string(port.error()) +
+               (err != 0 ? std::string(" (") + std::strerror(err) + ")" : std::string());
+      return nullptr;
+    }
+    if (fd && !(*port)->fd_capable()) {
+      *error = "CAN interface " + ifname + " is not CAN FD capable (MTU is not 72); drop --can-fd";
+      return nullptr;
+    }
+    std::unique_ptr<LinuxPort> p(new LinuxPort());
+    p->can_ = std::move(*port);
+    p->can_link_ =
+        std::make_unique<fw::CanLink>(*p->can_, node_id, fd ? proto::CanFormat::kFd : proto::CanFormat::kClassic);
+    p->description_ = std::string(fd ? "CAN FD" : "classic CAN") + " node " + std::to_string(node_id) + " on " + ifname;
+    return p;
+  }
+  static std::unique_ptr<LinuxPort> open_hidg(const std::string& device, const std::string& udc_state,
+                                              std::string* error) {
+    int err = 0;
+    auto ep = hal::linux_port::GadgetHidEndpoint::open(device.c_str(), udc_state.empty() ? nullptr : udc_state.c_str(),
+                                                       &err);
+    if (!ep) {
+      *error = "cannot open USB gadget HID " + device + ": " + hal::to_string(ep.error()) +
+               (err != 0 ? std::string(" (") + std::strerror(err) + ")" : std::string());
+      return nullptr;
+    }
+    std::unique_ptr<LinuxPort> p(new LinuxPort());
+    p->gadget_ = std::move(*ep);
+    p->queued_ = std::make_unique<QueuedHidEndpoint>(*p->gadget_);
+    p->hid_link_ = std::make_unique<fw::HidLink>(*p->queued_);
+    p->description_ = "USB-HID gadget " + device;
+    return p;
+  }
+
+  [[nodiscard]] fw::Link& link() noexcept override {
+    return can_link_ ? static_cast<fw::Link&>(*can_link_) : static_cast<fw::Link&>(*hid_link_);
+  }
+  [[nodiscard]] bool host_connected() const noexcept override {
+    return can_link_ ? can_link_->connected() : gadget_->connected();
+  }
+  [[nodiscard]] bool tx_pending() const noexcept override {
+    return can_link_ ? can_link_->queued_frames() > 0 : queued_->pending();
+  }
+  void wait_input(std::uint64_t timeout_us) noexcept override {
+    const std::uint64_t us = tx_pending() && timeout_us > kFlushUs ? kFlushUs : timeout_us;
+    const timespec ts{static_cast<time_t>(us / 1000000U), static_cast<long>((us % 1000000U) * 1000U)};
+    (void)::nanosleep(&ts, nullptr);
+    if (queued_) {
+      queued_->flush();
+    }
+  }
+  [[nodiscard]] bool wait_writable(std::uint64_t timeout_us) noexcept override {
+    if (tx_pending()) {
+      wait_input(timeout_us);
+    }
+    return !tx_pending();
+  }
+  [[nodiscard]] std::string describe() const override { return description_; }
+
+ private:
+  static constexpr std::uint64_t kFlushUs = 1000;  // a full-speed interrupt endpoint's polling interval
+  LinuxPort() = default;
+
+  std::unique_ptr<hal::linux_port::SocketCanPort> can_;
+  std::unique_ptr<hal::linux_port::GadgetHidEndpoint> gadget_;
+  std::unique_ptr<QueuedHidEndpoint> queued_;
+  std::unique_ptr<fw::CanLink> can_link_;
+  std::unique_ptr<fw::HidLink> hid_link_;
+  std::string description_;
+};
+
+/// A recorded window as the three IMUs; sample 0 plays at the hub's first sample instant, the last one holds.
+class ReplayImus {
+ public:
+  static std::unique_ptr<ReplayImus> open(const std::string& path, const hal::Clock& clock, std::string* error) {
+    std::ifstream f(path, std::ios::binary);
+    if (!f) {
+      *error = "cannot read replay file " + path;
+      return nullptr;
+    }
+    std::unique_ptr<ReplayImus> r(new ReplayImus());
+    r->bytes_.assign(std::istreambuf_iterator<char>(f), std::istreambuf_iterator<char>());
+    auto rec = fw::ReplayRecording::parse(r->bytes_.data(), r->bytes_.size());
+    if (!rec) {
+      const fw::ReplayError e = rec.error();
+      *error = path + ": " +
+               (e == fw::ReplayError::kBadMagic    ? "not a hub window (magic LCH1, 128-byte header)"
+                : e == fw::ReplayError::kTruncated ? "truncated (fewer samples than the header says)"
+                                                   : "bad sample rate");
+      return nullptr;
+    }
+    r->rec_ = std::make_unique<fw::ReplayRecording>(*rec);
+    for (std::size_t s = 0; s < 3; ++s) {
+      r->imus_[s] = std::make_unique<fw::ReplayImu>(*r->rec_, s, clock);
+    }
+    r->path_ = path;
+    return r;
+  }
+  [[nodiscard]] std::array<fw::Imu*, 3> imus() noexcept { return {imus_[0].get(), imus_[1].get(), imus_[2].get()}; }
+  void rewind(std::uint64_t origin_us) noexcept {
+    for (auto& i : imus_) {
+      i->rewind(origin_us);
+    }
+  }
+  [[nodiscard]] bool write_truth(const std::string& path, std::string* error) const {
+    const auto& l = rec_->truth_lever_m();
+    nlohmann::json j;
+    const char* keys[] = {"l_mA", "l_mB", "l_nB", "l_nC"};
+    for (std::size_t k = 0; k < 4; ++k) {
+      j[keys[k]] = {l[3 * k], l[3 * k + 1], l[3 * k + 2]};
+    }
+    j["source"] = "replay header of " + path_;
+    return legcal::io::write_text_file_atomic(path, j.dump(2) + "\n", error);
+  }
+  [[nodiscard]] std::string describe() const {
+    return "replay of " + path_ + " (" + std::to_string(rec_->count()) + " samples at " +
+           std::to_string(rec_->rate_hz()) + " Hz)";
+  }
+
+ private:
+  ReplayImus() = default;
+  std::vector<std::uint8_t> bytes_;
+  std::unique_ptr<fw::ReplayRecording> rec_;
+  std::array<std::unique_ptr<fw::ReplayImu>, 3> imus_;
+  std::string path_;
+};
+
+struct LinuxOptions {
+  std::string can_ifname;
+  std::string hidg;
+  std::string udc_state;
+  std::string replay;
+};
+
+int run(const boards::HubOptions& hub, const boards::EmulatorOptions& emu, const boards::SocketOptions& sock,
+        const LinuxOptions& lo) {
+  fw::BoardInfo board;
+  board.serial = hub.serial != 0 ? hub.serial : boards::serial_from_seed(emu.seed);
+  board.hw_version = kHwVersion;
+  boards::HostClock clock(hub.time_mode());
+  std::string error;
+
+  std::unique_ptr<ReplayImus> replay;
+  std::unique_ptr<boards::EmulatedImus> emulated;
+  std::array<fw::Imu*, 3> imus{};
+  std::string imu_text;
+  if (!lo.replay.empty()) {
+    replay = ReplayImus::open(lo.replay, clock, &error);
+    if (!replay) {
+      std::fprintf(stderr, "%s: %s\n", kName, error.c_str());
+      return 2;
+    }
+    imus = replay->imus();
+    imu_text = replay->describe();
+  } else {
+    emulated = std::make_unique<boards::EmulatedImus>(emu, clock, hub.duration_s);
+    imus = emulated->imus();
+    imu_text = emulated->describe();
+  }
+  if (!emu.truth_path.empty()) {
+    const bool ok = replay ? replay->write_truth(emu.truth_path, &error) : emulated->write_truth(emu.truth_path, &error);
+    if (!ok) {
+      std::fprintf(stderr, "%s: %s\n", kName, error.c_str());
+      return 2;
+    }
+  }
+  const auto nv = boards::BoardNv::open(hub.nv_path, hub.refuse_lever_arms, &error);
+  if (!nv) {
+    std::fprintf(stderr, "%s: %s\n", kName, error.c_str());
+    return 2;
+  }
+
+  std::unique_ptr<boards::LinkPort> port;
+  const auto node = static_cast<std::uint8_t>(sock.node_id);
+  if (!lo.can_ifname.empty()) {
+    port = LinuxPort::open_can(lo.can_ifname, sock.can_fd, node, &error);
+  } else if (!lo.hidg.empty()) {
+    port = LinuxPort::open_hidg(lo.hidg, lo.udc_state, &error);
+  } else {
+    boards::LocalSocketPort::Settings s;
+    s.can = !sock.can_socket.empty();
+    s.path = s.can ? sock.can_socket : sock.hid_socket;
+    s.can_fd = sock.can_fd;
+    s.node_id = node;
+    port = boards::LocalSocketPort::open(s, &error);
+  }
+  if (!port) {
+    std::fprintf(stderr, "%s: %s\n", kName, error.c_str());
+    return 2;
+  }
+
+  boards::HubRunner::Hooks hooks;
+  ReplayImus* r = replay.get();
+  boards::EmulatedImus* e = emulated.get();
+  hooks.on_start = [r](fw::Hub& h) {
+    if (r != nullptr) {
+      r->rewind(h.next_sample_us());
+    }
+  };
+  hooks.on_time = [e](std::uint64_t t_us) {
+    if (e != nullptr) {
+      e->on_time(t_us);
+    }
+  };
+  hooks.print_stats = [e]() {
+    if (e != nullptr) {
+      e->print_stats(kName);
+    }
+  };
+  boards::HubRunner runner(clock, imus, *port, nv->storage(), board, hooks);
+  boards::RunSettings rs;
+  rs.board_name = kName;
+  rs.description = imu_text + ", " + nv->describe();
+  rs.duration_s = hub.duration_s;
+  rs.print_stats = hub.stats;
+  return runner.run(rs);
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{
+      "legcal-hub-linux: the hub firmware on a Linux hub or the HIL guest, on SocketCAN or a USB gadget's HID "
+      "function, with replayed or emulated IMUs"};
+  boards::HubOptions hub;
+  boards::EmulatorOptions emu;
+  boards::SocketOptions sock;
+  LinuxOptions lo;
+  auto* can = app.add_option("--can", lo.can_ifname, "SocketCAN interface of the host link (e.g. can0, vcan0)");
+  auto* hidg = app.add_option("--hidg", lo.hidg, "USB gadget HID device of the host link (e.g. /dev/hidg0)");
+  app.add_option("--udc-state", lo.udc_state,
+                 "UDC state file for --hidg (e.g. /sys/class/udc/dummy_udc.0/state), so a host detach is seen")
+      ->needs(hidg);
+  boards::add_can_options(app, sock);
+  boards::add_socket_options(app, sock, false);
+  auto* hid_socket = app.get_option("--hid-socket");
+  auto* can_socket = app.get_option("--can-socket");
+  can->excludes(hidg)->excludes(hid_socket)->excludes(can_socket);
+  hidg->excludes(hid_socket)->excludes(can_socket);
+  app.add_option("--replay", lo.replay,
+                 "Replay this hub window (tests/target/make_hub_window.py format) as the IMUs; default: emulated "
+                 "ICM-20948s on a simulated wearer")
+      ->check(CLI::ExistingFile);
+  boards::add_hub_options(app, hub);
+  boards::add_emulator_options(app, emu);
+  try {
+    app.parse(argc, argv);
+    if (lo.can_ifname.empty() && lo.hidg.empty() && sock.hid_socket.empty() && sock.can_socket.empty()) {
+      throw CLI::RequiredError("a host link: --can IFNAME, --hidg DEVICE, --hid-socket PATH or --can-socket PATH");
+    }
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e);
+  }
+  try {
+    return run(hub, emu, sock, lo);
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "%s: %s\n", kName, e.what());
+    return 2;
+  }
+}

@@ -1,0 +1,87 @@
+// legcal-hub-sim: the whole hub as a host process. Three emulated ICM-20948s worn on the simulator's lower body,
+// each behind the real driver on the SPI path, the real application (fw::Hub), the real HID or CAN link code, and
+// the A/B NV store on RAM or a file; the host side is a local SOCK_SEQPACKET socket that legcald discovers in its
+// sim directory. See firmware/boards/common/include/legcal/boards/host_board.hpp for the main loop.
+#include <cstdio>
+#include <exception>
+#include <string>
+
+#include <CLI/CLI.hpp>
+
+#include "legcal/boards/emulated_imus.hpp"
+#include "legcal/boards/host_board.hpp"
+
+namespace {
+
+constexpr const char* kName = "legcal-hub-sim";
+constexpr std::uint16_t kHwVersion = 0x0001;  // 0.1: the simulated board
+
+int run(const legcal::boards::HubOptions& hub, const legcal::boards::EmulatorOptions& emu,
+        const legcal::boards::SocketOptions& sock) {
+  using namespace legcal::boards;
+  legcal::fw::BoardInfo board;
+  board.serial = hub.serial != 0 ? hub.serial : serial_from_seed(emu.seed);
+  board.hw_version = kHwVersion;
+
+  HostClock clock(hub.time_mode());
+  EmulatedImus imus(emu, clock, hub.duration_s);
+  if (!emu.truth_path.empty()) {
+    std::string error;
+    if (!imus.write_truth(emu.truth_path, &error)) {
+      std::fprintf(stderr, "%s: %s\n", kName, error.c_str());
+      return 2;
+    }
+  }
+  std::string error;
+  const auto nv = BoardNv::open(hub.nv_path, hub.refuse_lever_arms, &error);
+  if (!nv) {
+    std::fprintf(stderr, "%s: %s\n", kName, error.c_str());
+    return 2;
+  }
+  LocalSocketPort::Settings s;
+  s.can = !sock.can_socket.empty();
+  s.path = s.can ? sock.can_socket : !sock.hid_socket.empty() ? sock.hid_socket : default_socket_path(board.serial, false);
+  s.can_fd = sock.can_fd;
+  s.node_id = static_cast<std::uint8_t>(sock.node_id);
+  const auto port = LocalSocketPort::open(s, &error);
+  if (!port) {
+    std::fprintf(stderr, "%s: %s\n", kName, error.c_str());
+    return 2;
+  }
+
+  HubRunner::Hooks hooks;
+  hooks.on_time = [&imus](std::uint64_t t_us) { imus.on_time(t_us); };
+  hooks.print_stats = [&imus]() { imus.print_stats(kName); };
+  HubRunner runner(clock, imus.imus(), *port, nv->storage(), board, hooks);
+  RunSettings rs;
+  rs.board_name = kName;
+  rs.description = imus.describe() + ", " + nv->describe();
+  rs.duration_s = hub.duration_s;
+  rs.print_stats = hub.stats;
+  return runner.run(rs);
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{
+      "legcal-hub-sim: the hub firmware as a host process (emulated IMUs on a simulated wearer, the real driver and "
+      "application) serving USB-HID reports or CAN frames on a local socket"};
+  legcal::boards::HubOptions hub;
+  legcal::boards::EmulatorOptions emu;
+  legcal::boards::SocketOptions sock;
+  legcal::boards::add_socket_options(app, sock);
+  legcal::boards::add_hub_options(app, hub);
+  legcal::boards::add_emulator_options(app, emu);
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e);
+  }
+  try {
+    return run(hub, emu, sock);
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "%s: %s\n", kName, e.what());
+    return 2;
+  }
+}
