@@ -116,8 +116,8 @@ class LinuxPort final : public boards::LinkPort {
   static std::unique_ptr<LinuxPort> open_hidg(const std::string& device, const std::string& udc_state,
                                               std::string* error) {
     int err = 0;
-    auto ep = hal::linux_port::GadgetHidEndpoint::open(device.c_str(), udc_state.empty() ? nullptr : udc_state.c_str(),
-                                                       &err);
+    auto ep =
+        hal::linux_port::GadgetHidEndpoint::open(device.c_str(), udc_state.empty() ? nullptr : udc_state.c_str(), &err);
     if (!ep) {
       *error = "cannot open USB gadget HID " + device + ": " + hal::to_string(ep.error()) +
                (err != 0 ? std::string(" (") + std::strerror(err) + ")" : std::string());
@@ -257,7 +257,8 @@ int run(const boards::HubOptions& hub, const boards::EmulatorOptions& emu, const
     imu_text = emulated->describe();
   }
   if (!emu.truth_path.empty()) {
-    const bool ok = replay ? replay->write_truth(emu.truth_path, &error) : emulated->write_truth(emu.truth_path, &error);
+    const bool ok =
+        replay ? replay->write_truth(emu.truth_path, &error) : emulated->write_truth(emu.truth_path, &error);
     if (!ok) {
       std::fprintf(stderr, "%s: %s\n", kName, error.c_str());
       return 2;

@@ -40,7 +40,9 @@ int run(const legcal::boards::HubOptions& hub, const legcal::boards::EmulatorOpt
   }
   LocalSocketPort::Settings s;
   s.can = !sock.can_socket.empty();
-  s.path = s.can ? sock.can_socket : !sock.hid_socket.empty() ? sock.hid_socket : default_socket_path(board.serial, false);
+  s.path = s.can                      ? sock.can_socket
+           : !sock.hid_socket.empty() ? sock.hid_socket
+                                      : default_socket_path(board.serial, false);
   s.can_fd = sock.can_fd;
   s.node_id = static_cast<std::uint8_t>(sock.node_id);
   const auto port = LocalSocketPort::open(s, &error);

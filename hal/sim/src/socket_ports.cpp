@@ -48,6 +48,7 @@ bool SeqpacketServer::poll_accept() noexcept {
   if (fd >= 0) {
     drop_peer();
     peer_ = fd;
+    ++connections_;
   }
   return connected();
 }
@@ -104,7 +105,6 @@ Result<void> SocketHidEndpoint::send_report(Span<const std::uint8_t> report) noe
 }
 
 Result<std::size_t> SocketHidEndpoint::receive_report(Span<std::uint8_t> out) noexcept {
-  server_.poll_accept();
   return server_.receive(out.data(), out.size());
 }
 
@@ -145,7 +145,6 @@ Result<void> SocketCanPort::send(const proto::CanFrame& frame) noexcept {
 }
 
 Result<bool> SocketCanPort::receive(proto::CanFrame* out) noexcept {
-  server_.poll_accept();
   std::uint8_t buf[kCanDatagramHeader + proto::kCanFdMax];
   for (;;) {
     const auto n = server_.receive(buf, sizeof(buf));

@@ -142,8 +142,8 @@ void EmulatedImus::on_time(std::uint64_t t_us) noexcept {
                  Icm20948Emulator::kForever});
     emu.add_nak({fw::icm20948::kWhoAmI.bank, fw::icm20948::kWhoAmI.address, Icm20948Emulator::Access::kBoth, 0,
                  Icm20948Emulator::kForever});
-    emu.add_nak({fw::icm20948::kIntStatus1.bank, fw::icm20948::kIntStatus1.address, Icm20948Emulator::Access::kBoth,
-                 0, Icm20948Emulator::kForever});
+    emu.add_nak({fw::icm20948::kIntStatus1.bank, fw::icm20948::kIntStatus1.address, Icm20948Emulator::Access::kBoth, 0,
+                 Icm20948Emulator::kForever});
     nak_active_ = true;
   }
   if (nak_active_ && options_.nak_for_s > 0.0 && t_s >= options_.nak_from_s + options_.nak_for_s) {
@@ -170,9 +170,9 @@ std::string EmulatedImus::describe() const {
 void EmulatedImus::print_stats(const std::string& prefix) const {
   for (std::size_t s = 0; s < chips_.size(); ++s) {
     const fw::Icm20948Stats& st = chips_[s]->driver.stats();
-    std::fprintf(stderr, "%s: IMU %c driver: bus_errors %u stuck_events %u saturations %u mag_overflows %u mag_nacks %u\n",
-                 prefix.c_str(), kLetters[s], st.bus_errors, st.stuck_events, st.saturations, st.mag_overflows,
-                 st.mag_nacks);
+    std::fprintf(
+        stderr, "%s: IMU %c driver: bus_errors %u stuck_events %u saturations %u mag_overflows %u mag_nacks %u\n",
+        prefix.c_str(), kLetters[s], st.bus_errors, st.stuck_events, st.saturations, st.mag_overflows, st.mag_nacks);
   }
 }
 

@@ -121,6 +121,40 @@ std::string default_socket_path(std::uint64_t serial, bool can) {
 
 // ---- local socket port ---------------------------------------------------------------------------------------
 
+/// What the Hub holds: a Link that forwards to the current one and accepts new hosts before each poll. Its
+/// counters add up every link it has had.
+class LocalSocketPort::ReplugLink final : public fw::Link {
+ public:
+  explicit ReplugLink(LocalSocketPort& port) noexcept : port_(port) {}
+  [[nodiscard]] std::uint8_t next_seq(proto::MsgId id) noexcept override { return port_.inner().next_seq(id); }
+  [[nodiscard]] Expected<void, fw::LinkError> send_packet(proto::MsgId id, Span<std::uint8_t> frame) noexcept override {
+    return port_.inner().send_packet(id, frame);
+  }
+  void poll(fw::PacketSink& sink) noexcept override {
+    port_.accept();
+    port_.inner().poll(sink);
+  }
+  [[nodiscard]] bool connected() const noexcept override { return port_.inner().connected(); }
+  [[nodiscard]] const fw::LinkStats& stats() const noexcept override {
+    const fw::LinkStats& now = port_.inner().stats();
+    const fw::LinkStats& e = port_.earlier_;
+    total_.packets_sent = e.packets_sent + now.packets_sent;
+    total_.packets_dropped = e.packets_dropped + now.packets_dropped;
+    total_.packets_received = e.packets_received + now.packets_received;
+    total_.rx_errors = e.rx_errors + now.rx_errors;
+    total_.port_errors = e.port_errors + now.port_errors;
+    return total_;
+  }
+  [[nodiscard]] std::uint8_t can_node_id() const noexcept override { return port_.inner().can_node_id(); }
+
+ private:
+  LocalSocketPort& port_;
+  mutable fw::LinkStats total_{};
+};
+
+LocalSocketPort::LocalSocketPort(const Settings& settings) : settings_(settings) {}
+LocalSocketPort::~LocalSocketPort() = default;
+
 std::unique_ptr<LocalSocketPort> LocalSocketPort::open(const Settings& settings, std::string* error) {
   const std::string dir = dirname_of(settings.path);
   if (!dir.empty() && !make_dirs(dir, error)) {
@@ -135,15 +169,44 @@ std::unique_ptr<LocalSocketPort> LocalSocketPort::open(const Settings& settings,
   }
   if (settings.can) {
     p->can_ = std::make_unique<hal::sim::SocketCanPort>(p->server_, settings.can_fd);
-    p->can_link_ = std::make_unique<fw::CanLink>(
-        *p->can_, settings.node_id, settings.can_fd ? proto::CanFormat::kFd : proto::CanFormat::kClassic);
-    p->link_ = p->can_link_.get();
   } else {
     p->hid_ = std::make_unique<hal::sim::SocketHidEndpoint>(p->server_);
-    p->hid_link_ = std::make_unique<fw::HidLink>(*p->hid_);
-    p->link_ = p->hid_link_.get();
   }
+  p->make_link();
+  p->link_ = std::make_unique<ReplugLink>(*p);
   return p;
+}
+
+void LocalSocketPort::make_link() noexcept {
+  if (settings_.can) {
+    can_link_ = std::make_unique<fw::CanLink>(*can_, settings_.node_id,
+                                              settings_.can_fd ? proto::CanFormat::kFd : proto::CanFormat::kClassic);
+  } else {
+    hid_link_ = std::make_unique<fw::HidLink>(*hid_);
+  }
+}
+
+fw::Link& LocalSocketPort::inner() noexcept {
+  return can_link_ ? static_cast<fw::Link&>(*can_link_) : static_cast<fw::Link&>(*hid_link_);
+}
+
+fw::Link& LocalSocketPort::link() noexcept {
+  return *link_;
+}
+
+void LocalSocketPort::accept() noexcept {
+  server_.poll_accept();
+  if (server_.connections() == connections_seen_) {
+    return;
+  }
+  connections_seen_ = server_.connections();
+  const fw::LinkStats& old = inner().stats();
+  earlier_.packets_sent += old.packets_sent;
+  earlier_.packets_dropped += old.packets_dropped;
+  earlier_.packets_received += old.packets_received;
+  earlier_.rx_errors += old.rx_errors;
+  earlier_.port_errors += old.port_errors;
+  make_link();
 }
 
 void LocalSocketPort::wait_input(std::uint64_t timeout_us) noexcept {
@@ -196,7 +259,8 @@ class BoardNv::WriteProtected final : public hal::NvStorage {
   [[nodiscard]] hal::Result<void> erase_sector(std::size_t /*address*/) noexcept override {
     return make_unexpected(hal::Error::kIo);
   }
-  [[nodiscard]] hal::Result<void> program(std::size_t /*address*/, Span<const std::uint8_t> /*data*/) noexcept override {
+  [[nodiscard]] hal::Result<void> program(std::size_t /*address*/,
+                                          Span<const std::uint8_t> /*data*/) noexcept override {
     return make_unexpected(hal::Error::kIo);
   }
 
@@ -220,8 +284,8 @@ std::unique_ptr<BoardNv> BoardNv::open(const std::string& path, bool write_prote
     if (!file) {
       *error = "cannot use " + path + " as NV storage: " + hal::to_string(file.error()) +
                (file.error() == hal::Error::kInvalidArgument ? " (a file of another size?)"
-                                                             : err != 0 ? std::string(" (") + std::strerror(err) + ")"
-                                                                        : std::string());
+                : err != 0                                   ? std::string(" (") + std::strerror(err) + ")"
+                                                             : std::string());
       return nullptr;
     }
     nv->file_ = std::move(*file);
@@ -267,10 +331,10 @@ void add_can_options(CLI::App& app, SocketOptions& o) {
 }
 
 void add_socket_options(CLI::App& app, SocketOptions& o, bool sim_board) {
-  auto* hid = app.add_option("--hid-socket", o.hid_socket,
-                             sim_board ? "Serve USB-HID reports on this local socket (default: " + default_sim_dir() +
-                                             "/<serial>.hid.sock)"
-                                       : std::string("Serve USB-HID reports on this local socket (the sim transport)"));
+  auto* hid = app.add_option(
+      "--hid-socket", o.hid_socket,
+      sim_board ? "Serve USB-HID reports on this local socket (default: " + default_sim_dir() + "/<serial>.hid.sock)"
+                : std::string("Serve USB-HID reports on this local socket (the sim transport)"));
   auto* can = app.add_option("--can-socket", o.can_socket, "Serve CAN frames on this local socket instead");
   hid->excludes(can);
   if (sim_board) {
@@ -280,8 +344,8 @@ void add_socket_options(CLI::App& app, SocketOptions& o, bool sim_board) {
 
 // ---- runner ----------------------------------------------------------------------------------------------------
 
-HubRunner::HubRunner(HostClock& clock, const std::array<fw::Imu*, kImuCount>& imus, LinkPort& port,
-                     hal::NvStorage& nv, const fw::BoardInfo& board, Hooks hooks)
+HubRunner::HubRunner(HostClock& clock, const std::array<fw::Imu*, kImuCount>& imus, LinkPort& port, hal::NvStorage& nv,
+                     const fw::BoardInfo& board, Hooks hooks)
     : clock_(clock),
       imus_(imus),
       port_(port),
@@ -326,9 +390,8 @@ int HubRunner::run(const RunSettings& settings) {
   }
 
   build_hub();
-  const std::uint64_t end_us = settings.duration_s > 0.0
-                                   ? static_cast<std::uint64_t>(settings.duration_s * 1e6 + 0.5)
-                                   : UINT64_MAX;
+  const std::uint64_t end_us =
+      settings.duration_s > 0.0 ? static_cast<std::uint64_t>(settings.duration_s * 1e6 + 0.5) : UINT64_MAX;
   bool was_connected = false;
   constexpr std::uint64_t kIdleWaitUs = 100000;
   while (!stop_requested()) {

@@ -29,7 +29,7 @@ struct EmulatorOptions {
   std::uint64_t seed = 1;
   std::string noise = "mems";
   std::string truth_path;
-  std::string nak_imu;    ///< "A", "B" or "C": that chip stops answering (every access NAKs)
+  std::string nak_imu;  ///< "A", "B" or "C": that chip stops answering (every access NAKs)
   double nak_from_s = 0.0;
   double nak_for_s = 0.0;  ///< 0: for good
 };

@@ -85,7 +85,10 @@ class LinkPort {
   [[nodiscard]] virtual std::string describe() const = 0;
 };
 
-/// The sim transport: an AF_UNIX SOCK_SEQPACKET socket (hal/sim/socket_ports.hpp), HID or CAN flavour.
+/// The sim transport: an AF_UNIX SOCK_SEQPACKET socket (hal/sim/socket_ports.hpp), HID or CAN flavour. A new host
+/// connecting is a replug: the link (decoder, reassembler, sequence counters) starts afresh, as a USB device's
+/// stack does after the bus reset of a replug. Without that, the hub's decoder would drop the new host's first
+/// command as a duplicate whenever its sequence number equals the old host's last one.
 class LocalSocketPort final : public LinkPort {
  public:
   struct Settings {
@@ -96,8 +99,9 @@ class LocalSocketPort final : public LinkPort {
   };
   /// Creates the socket's directory when missing and listens. Returns nullptr with *error set on failure.
   [[nodiscard]] static std::unique_ptr<LocalSocketPort> open(const Settings& settings, std::string* error);
+  ~LocalSocketPort() override;
 
-  [[nodiscard]] fw::Link& link() noexcept override { return *link_; }
+  [[nodiscard]] fw::Link& link() noexcept override;
   [[nodiscard]] bool host_connected() const noexcept override { return server_.connected(); }
   [[nodiscard]] bool tx_pending() const noexcept override { return can_link_ && can_link_->queued_frames() > 0; }
   void wait_input(std::uint64_t timeout_us) noexcept override;
@@ -105,7 +109,12 @@ class LocalSocketPort final : public LinkPort {
   [[nodiscard]] std::string describe() const override;
 
  private:
-  explicit LocalSocketPort(const Settings& settings) : settings_(settings) {}
+  class ReplugLink;
+  explicit LocalSocketPort(const Settings& settings);
+  /// Accepts a waiting host; on a new one, replaces the link by a fresh one.
+  void accept() noexcept;
+  void make_link() noexcept;
+  [[nodiscard]] fw::Link& inner() noexcept;
 
   Settings settings_;
   hal::sim::SeqpacketServer server_;
@@ -113,7 +122,9 @@ class LocalSocketPort final : public LinkPort {
   std::unique_ptr<hal::sim::SocketCanPort> can_;
   std::unique_ptr<fw::HidLink> hid_link_;
   std::unique_ptr<fw::CanLink> can_link_;
-  fw::Link* link_ = nullptr;
+  std::unique_ptr<ReplugLink> link_;
+  std::uint32_t connections_seen_ = 0;
+  fw::LinkStats earlier_{};  ///< counters of the links replaced so far
 };
 
 // ---- NV storage ----------------------------------------------------------------------------------------------
@@ -188,9 +199,9 @@ struct RunSettings {
 class HubRunner {
  public:
   struct Hooks {
-    std::function<void(fw::Hub&)> on_start;        ///< after every Hub::start() (e.g. rewind a replay)
-    std::function<void(std::uint64_t)> on_time;    ///< after every tick, with the hub time (fault schedules)
-    std::function<void()> print_stats;             ///< extra lines for --stats (driver counters)
+    std::function<void(fw::Hub&)> on_start;      ///< after every Hub::start() (e.g. rewind a replay)
+    std::function<void(std::uint64_t)> on_time;  ///< after every tick, with the hub time (fault schedules)
+    std::function<void()> print_stats;           ///< extra lines for --stats (driver counters)
   };
 
   HubRunner(HostClock& clock, const std::array<fw::Imu*, kImuCount>& imus, LinkPort& port, hal::NvStorage& nv,

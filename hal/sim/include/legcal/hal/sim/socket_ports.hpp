@@ -2,6 +2,9 @@
 // One datagram is one HID report (64 bytes, report id first) or one CAN frame (id lo, id hi, flags bit 0 = FD,
 // len, data). The hub side listens and takes one host at a time; a new connection replaces a dead one, like a
 // cable being replugged. Non-blocking throughout: a full socket buffer is kBusy, as a full USB IN endpoint is.
+// The owner of the server (the board's main loop) calls poll_accept(), not the endpoints: a new host is a replug,
+// after which the board restarts its link (a USB bus reset restarts the device's stack), and it can only do that
+// if it is the one that sees the new connection arrive.
 #pragma once
 
 #include <cstddef>
@@ -25,6 +28,8 @@ class SeqpacketServer {
   [[nodiscard]] Result<void> listen(const std::string& path) noexcept;
   /// Accepts a waiting connection (replacing the current peer); call often. Returns true when a peer is connected.
   bool poll_accept() noexcept;
+  /// Connections accepted so far: it changes when a new host has arrived.
+  [[nodiscard]] std::uint32_t connections() const noexcept { return connections_; }
   [[nodiscard]] bool connected() const noexcept { return peer_ >= 0; }
   [[nodiscard]] Result<void> send(const std::uint8_t* data, std::size_t size) noexcept;
   /// Returns the datagram's size, 0 when none is waiting.
@@ -37,6 +42,7 @@ class SeqpacketServer {
  private:
   int listen_fd_ = -1;
   int peer_ = -1;
+  std::uint32_t connections_ = 0;
   std::string path_;
 };
 
