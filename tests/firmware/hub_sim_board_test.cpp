@@ -483,6 +483,48 @@ TEST_F(SimBoard, ChipThatStopsAnsweringIsReportedAndMarkedAbsent) {
   EXPECT_EQ(board->stop(), 0);
 }
 
+TEST_F(SimBoard, DefaultSocketIsInTheDiscoveryDirectoryNamedBySerial) {
+  // legcald looks for *.hid.sock / *.can.sock in $XDG_RUNTIME_DIR/legcal/sim.
+  const char* old = std::getenv("XDG_RUNTIME_DIR");
+  const std::string saved = old != nullptr ? old : "";
+  ::setenv("XDG_RUNTIME_DIR", dir_.c_str(), 1);
+  auto board = start({});
+  if (old != nullptr) {
+    ::setenv("XDG_RUNTIME_DIR", saved.c_str(), 1);
+  } else {
+    ::unsetenv("XDG_RUNTIME_DIR");
+  }
+  const std::string sock = dir_ + "/legcal/sim/4c437e5700000042.hid.sock";
+  Host host;
+  ASSERT_TRUE(host.connect(sock));
+  const std::uint8_t g = host.send(proto::GetDeviceInfo{});
+  ASSERT_TRUE(host.read_until(ack_of(MsgId::kGetDeviceInfo, g)));
+  ASSERT_NE(host.find(MsgId::kDeviceInfo), nullptr);
+  EXPECT_EQ(host.find(MsgId::kDeviceInfo)->as<proto::DeviceInfo>().serial, kSerial);
+  EXPECT_EQ(board->stop(), 0);
+  EXPECT_FALSE(file_exists(sock));
+}
+
+TEST_F(SimBoard, RealTimeKeepsTheSampleGridAndStopsAfterTheDuration) {
+  const std::string sock = path("real.hid.sock");
+  BoardProcess board(LEGCAL_HUB_SIM_EXE,
+                     {"--hid-socket", sock, "--time", "real", "--duration", "3", "--serial", std::to_string(kSerial)});
+  Host host;
+  ASSERT_TRUE(host.connect(sock));
+  (void)host.send(proto::StartStream{});
+  ASSERT_TRUE(host.read_until([&](const Received&) { return host.frame_count() >= 50; }));
+  // A loaded machine may make the loop late (an overrun skips instants, and says so); the instants stay on the
+  // grid whatever happens.
+  const auto frames = host.frames();
+  for (std::size_t i = 1; i < frames.size(); ++i) {
+    ASSERT_GT(frames[i].sample_seq, frames[i - 1].sample_seq);
+    EXPECT_EQ(frames[i].timestamp_us - frames[0].timestamp_us,
+              std::uint64_t{10'000} * (frames[i].sample_seq - frames[0].sample_seq));
+  }
+  EXPECT_EQ(board.wait(), 0);  // by itself, at 3 s of hub time
+  EXPECT_FALSE(file_exists(sock));
+}
+
 class SimBoardCan : public SimBoard, public ::testing::WithParamInterface<bool> {};
 
 TEST_P(SimBoardCan, StreamsFramesAndAnswersCommands) {
@@ -509,6 +551,9 @@ TEST_F(SimBoard, OnHubRecalibrationFindsTheTrueLeverArms) {
   auto board = start({"--hid-socket", sock, "--type", "0", "--seed", "5", "--noise", "mems", "--truth", truth_path});
   Host host;
   ASSERT_TRUE(host.connect(sock));
+  // Stream for 3 s first, as a host would: the orientation filters settle before the window starts.
+  (void)host.send(proto::StartStream{});
+  ASSERT_TRUE(host.read_until([&](const Received&) { return host.frame_count() >= 300; }));
   proto::Recalibrate rc;
   rc.window_length_ms = 30000;
   const std::uint8_t s = host.send(rc);
