@@ -483,6 +483,29 @@ TEST_F(SimBoard, ChipThatStopsAnsweringIsReportedAndMarkedAbsent) {
   EXPECT_EQ(board->stop(), 0);
 }
 
+TEST_F(SimBoard, RebootRestartsTheApplicationAndKeepsTheFlash) {
+  const std::string sock = path("reset.hid.sock");
+  auto board = start({"--hid-socket", sock});
+  Host host;
+  ASSERT_TRUE(host.connect(sock));
+  expect_lever_arms_round_trip(host);
+  expect_stream(host, 20, 0);
+  proto::Reset reset;
+  reset.kind = proto::ResetKind::kReboot;
+  const std::uint8_t r = host.send(reset);
+  ASSERT_TRUE(host.read_until(ack_of(MsgId::kReset, r)));
+  ASSERT_EQ(host.got.back().id, MsgId::kAck);
+  const std::size_t mark = host.got.size();
+  const std::uint8_t g = host.send(proto::GetLeverArms{});
+  ASSERT_TRUE(host.read_until(ack_of(MsgId::kGetLeverArms, g)));
+  const Received* lever = host.find(MsgId::kLeverArms, mark);
+  ASSERT_NE(lever, nullptr);
+  EXPECT_EQ(lever->payload, bytes_of(some_record()));
+  // A rebooted hub does not stream until asked again.
+  EXPECT_EQ(host.find(MsgId::kSampleFrame, mark), nullptr);
+  EXPECT_EQ(board->stop(), 0);
+}
+
 TEST_F(SimBoard, DefaultSocketIsInTheDiscoveryDirectoryNamedBySerial) {
   // legcald looks for *.hid.sock / *.can.sock in $XDG_RUNTIME_DIR/legcal/sim.
   const char* old = std::getenv("XDG_RUNTIME_DIR");
