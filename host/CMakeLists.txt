@@ -8,4 +8,7 @@ target_link_libraries(legcal_host_io PUBLIC legcal::common PRIVATE legcal_warnin
 
 add_subdirectory(fusion)
 add_subdirectory(calib)
+add_subdirectory(link)
+add_subdirectory(session)
+add_subdirectory(daemon)
 add_subdirectory(cli)

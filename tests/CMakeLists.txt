@@ -1,6 +1,8 @@
 find_package(GTest REQUIRED)
 include(GoogleTest)
 add_subdirectory(unit)
+add_subdirectory(fakehub)
+add_subdirectory(daemon)
 
 add_test(NAME cli.simulate_calibrate COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/simulate_calibrate.sh $<TARGET_FILE:legcal>)
 add_test(NAME cli.eval_quick COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/eval_quick.sh $<TARGET_FILE:legcal>)

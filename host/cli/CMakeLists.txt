@@ -2,6 +2,8 @@ add_executable(legcal main.cpp calibrate_command.cpp compare_command.cpp fuse_co
 target_link_libraries(legcal PRIVATE legcal_host_calib legcal_host_fusion legcal_sim legcal_eval CLI11::CLI11 nlohmann_json::nlohmann_json
                       legcal_warnings)
 target_sources(legcal PRIVATE rec_commands.cpp)  # export, import
+target_sources(legcal PRIVATE daemon_commands.cpp)  # devices, status, push, show, record; calibrate via legcald
+target_link_libraries(legcal PRIVATE legcal_control_client)
 target_include_directories(legcal PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 # `legcal bench fusion` looks for BROAD beside the repository by default (../shared/data/broad).
 target_compile_definitions(legcal PRIVATE LEGCAL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

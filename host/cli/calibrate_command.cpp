@@ -23,7 +23,14 @@ struct CalibrateArgs {
   double sg_window_s = 0.15;
   double output_rate_hz = 0.0;
   std::string json;
+  bool json_given = false;  ///< --json without a file: the result JSON on stdout
   bool quiet = false;
+  // Daemon mode (no --input): calibrate a connected hub through legcald.
+  std::string socket;
+  std::string device;
+  double window_s = 0.0;
+  bool no_push = false;
+  bool attach = false;
 };
 
 int run_calibrate(const CalibrateArgs& a) {
@@ -95,7 +102,9 @@ int run_calibrate(const CalibrateArgs& a) {
   if (!a.quiet) {
     std::fputs(host::result_summary(*result).c_str(), stdout);
   }
-  if (!a.json.empty()) {
+  if (a.json_given && a.json.empty()) {
+    std::printf("%s\n", host::result_to_json(*result, opt).dump(2).c_str());
+  } else if (!a.json.empty()) {
     std::string error;
     if (!io::write_text_file_atomic(a.json, host::result_to_json(*result, opt).dump(2) + "\n", &error)) {
       std::fprintf(stderr, "legcal calibrate: %s\n", error.c_str());
@@ -112,9 +121,11 @@ void add_calibrate_command(CLI::App& app) {
   auto args = std::make_shared<CalibrateArgs>();
   CLI::App* cmd = app.add_subcommand(
       "calibrate",
-      "Estimate the lever arms l_mA, l_mB, l_nB, l_nC from a CSV recording.\n"
-      "Exit status: 0 ok; 1 bad input (nothing written); 3 solved but not trustworthy (status in the JSON).");
-  cmd->add_option("--input,-i", args->input, "CSV recording (see README, 'Recording format')")->required();
+      "Estimate the lever arms l_mA, l_mB, l_nB, l_nC: from a CSV recording (--input), or, without --input, of a\n"
+      "connected hub through legcald, with live progress, the result pushed to the hub and verified by read-back.\n"
+      "Exit status: 0 ok; 1 bad input or daemon error (nothing written); 3 solved but not trustworthy (status in\n"
+      "the JSON; not pushed); 4 (daemon mode) the push or its read-back failed.");
+  cmd->add_option("--input,-i", args->input, "CSV recording (see README, 'Recording format'); omit for daemon mode");
   cmd->add_option("--method,-m", args->method, "seel | seel-corrected | relative | coupled | auto")
       ->check(CLI::IsMember({"seel", "seel-corrected", "relative", "coupled", "auto"}))
       ->capture_default_str();
@@ -136,9 +147,31 @@ void add_calibrate_command(CLI::App& app) {
                   "0 keeps the input rate")
       ->check(CLI::NonNegativeNumber)
       ->capture_default_str();
-  cmd->add_option("--json,-o", args->json, "write the result JSON here (atomically)");
-  cmd->add_flag("--quiet,-q", args->quiet, "no summary on stdout");
-  cmd->callback([args]() { std::exit(run_calibrate(*args)); });
+  CLI::Option* json = cmd->add_option("--json,-o", args->json,
+                                      "write the result JSON to this file (atomically); without a file name, print "
+                                      "it (daemon mode: the daemon's answer) on stdout")
+                          ->expected(0, 1);
+  cmd->add_flag("--quiet,-q", args->quiet, "no summary on stdout (daemon mode: no progress display)");
+  cmd->add_option("--socket", args->socket, "daemon mode: legcald's control socket");
+  cmd->add_option("--device,-d", args->device, "daemon mode: device serial or unique prefix");
+  cmd->add_option("--window", args->window_s, "daemon mode: window length in seconds (default: legcald's)")
+      ->check(CLI::Range(2.0, 600.0));
+  cmd->add_flag("--no-push", args->no_push, "daemon mode: solve only, do not push to the hub");
+  cmd->add_flag("--attach", args->attach,
+                "daemon mode: follow the running (or last) calibration, e.g. the one a plug-in started, instead "
+                "of starting a new window");
+  cmd->callback([args, json]() {
+    args->json_given = json->count() > 0;
+    if (args->input.empty()) {
+      if (!args->json.empty()) {
+        std::fprintf(stderr, "legcal calibrate: in daemon mode --json takes no file (the history is in legcald)\n");
+        std::exit(1);
+      }
+      std::exit(run_daemon_calibrate(args->socket, args->device, args->window_s, args->no_push, args->attach,
+                                     args->json_given, args->quiet));
+    }
+    std::exit(run_calibrate(*args));
+  });
 }
 
 }  // namespace legcal::cli

@@ -1,0 +1,437 @@
+// Session logic against a fake link and a fake solver, on virtual time: handshake, ingest (gaps, time jumps,
+// duplicates), window filling, push with Ack / Nack / retry / timeout, read-back verification, history file.
+#include <unistd.h>
+
+#include <cstdio>
+#include <cstdlib>
+#include <deque>
+#include <fstream>
+#include <sstream>
+
+#include <gtest/gtest.h>
+
+#include "legcal/link/link.hpp"
+#include "legcal/session/session.hpp"
+
+namespace legcal::session {
+namespace {
+
+// Encodes a message the way a hub would send it, as the link would deliver it.
+template <typename M>
+link::Packet hub_packet(const M& m, std::uint8_t seq = 0, std::uint64_t rx_us = 0) {
+  std::array<std::uint8_t, proto::kMaxPacketSize> buf{};
+  const auto n = proto::encode_packet(m, seq, Span<std::uint8_t>(buf));
+  EXPECT_TRUE(n.has_value());
+  const auto v = proto::parse_packet(Span<const std::uint8_t>(buf.data(), *n));
+  EXPECT_TRUE(v.has_value());
+  return link::Packet::from_view(*v, rx_us);
+}
+
+class FakeLink final : public link::Link {
+ public:
+  Expected<void, link::LinkFailure> open() override { return {}; }
+  void close() noexcept override {}
+  bool is_open() const noexcept override { return true; }
+  Expected<void, link::LinkFailure> send_packet(Span<const std::uint8_t> packet) override {
+    const auto v = proto::parse_packet(packet);
+    EXPECT_TRUE(v.has_value());
+    sent.push_back(link::Packet::from_view(*v, 0));
+    return {};
+  }
+  Expected<std::size_t, link::LinkFailure> poll(std::vector<link::Packet>*, int) override { return std::size_t{0}; }
+  link::LinkStats stats() const override { return {}; }
+  std::string describe() const override { return "fake"; }
+
+  /// Removes and returns the oldest command sent (fails the test if there is none).
+  link::Packet take() {
+    EXPECT_FALSE(sent.empty());
+    if (sent.empty()) {
+      return {};
+    }
+    link::Packet p = sent.front();
+    sent.pop_front();
+    return p;
+  }
+  std::deque<link::Packet> sent;
+};
+
+class FakeSolver final : public Solver {
+ public:
+  void submit(io::Recording rec) override {
+    submitted.push_back(std::move(rec));
+    pending = true;
+  }
+  std::optional<SolveOutput> poll() override {
+    if (!pending || !release) {
+      return std::nullopt;
+    }
+    pending = false;
+    SolveOutput o;
+    o.input_ok = true;
+    o.result.result.status = status;
+    o.result.result.method = calib::Method::kAuto;
+    o.result.result.lever.l_ma_m = Vec3<double>(0.10, -0.02, 0.05);
+    o.result.result.lever.l_mb_m = Vec3<double>(-0.20, 0.01, 0.06);
+    o.result.result.lever.l_nb_m = Vec3<double>(0.21, 0.00, 0.05);
+    o.result.result.lever.l_nc_m = Vec3<double>(-0.15, 0.02, 0.04);
+    o.result.result.std_m.l_nc_m = Vec3<double>(0.001, std::numeric_limits<double>::infinity(), 0.002);
+    o.result.result.knee_axis_b = Vec3<double>(0, 1, 0);
+    o.json = {{"status", calib::to_string(status)}};
+    return o;
+  }
+  std::vector<io::Recording> submitted;
+  bool pending = false;
+  bool release = true;
+  calib::CalibStatus status = calib::CalibStatus::kOk;
+};
+
+proto::DeviceInfo test_info(std::uint16_t rate_hz = 100) {
+  proto::DeviceInfo d;
+  d.serial = 0x1234;
+  d.sample_rate_hz = rate_hz;
+  for (std::size_t i = 0; i < proto::kImuCount; ++i) {
+    d.imu_chip[i] = proto::ImuChip::kSimulated;
+    d.imu_caps[i] = proto::kCapMag | proto::kCapQuat;
+  }
+  return d;
+}
+
+proto::SampleFrame sample(std::uint32_t seq, std::uint64_t ts_us) {
+  proto::SampleFrame s;
+  s.sample_seq = seq;
+  s.timestamp_us = ts_us;
+  for (std::size_t i = 0; i < proto::kImuCount; ++i) {
+    s.imu[i].flags = proto::kImuPresent | proto::kImuFusionValid | proto::kImuMagValid;
+    s.imu[i].acc_mps2 = {0.0F, 0.0F, 9.81F};
+    // Some rotation so the meter has something; exact values do not matter here.
+    s.imu[i].gyr_rad_s = {0.1F * static_cast<float>(i), 0.2F, static_cast<float>(seq % 7) * 0.05F};
+  }
+  return s;
+}
+
+struct TempDir {
+  TempDir() {
+    char tmpl[] = "/tmp/legcal_session_test_XXXXXX";
+    path = ::mkdtemp(tmpl);
+  }
+  ~TempDir() { (void)std::system(("rm -rf '" + path + "'").c_str()); }
+  std::string path;
+};
+
+class SessionTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    config.window_s = 2.0;
+    config.max_window_s = 2.0;
+    config.command_timeout_ms = 100;
+    config.command_retries = 2;
+    config.time_sync_interval_ms = 1000000;  // out of the way unless a test wants it
+    auto s = std::make_unique<FakeSolver>();
+    solver = s.get();
+    session = std::make_unique<Session>(0x1234, config, std::move(s), &store);
+  }
+
+  // Attach and answer the start-up commands: GetLeverArms (an empty default record), StartStream.
+  void connect() {
+    session->attach(&link, test_info(), now);
+    tick();
+    link::Packet get = link.take();
+    ASSERT_EQ(get.id, proto::MsgId::kGetLeverArms);
+    session->on_packet(hub_packet(proto::LeverArms{}), now);
+    session->on_packet(hub_packet(proto::Ack{proto::MsgId::kGetLeverArms, get.seq, 0}), now);
+    tick();
+    link::Packet start = link.take();
+    ASSERT_EQ(start.id, proto::MsgId::kStartStream);
+    session->on_packet(hub_packet(proto::Ack{proto::MsgId::kStartStream, start.seq, 0}), now);
+    tick();
+    link::Packet sync = link.take();  // the first TimeSync goes out as soon as the hub streams
+    ASSERT_EQ(sync.id, proto::MsgId::kTimeSync);
+    session->on_packet(hub_packet(proto::Ack{proto::MsgId::kTimeSync, sync.seq, 777}), now);
+    EXPECT_TRUE(session->status()["time_sync"]["valid"].get<bool>());
+  }
+  void tick(std::uint64_t advance_us = 1000) {
+    now += advance_us;
+    session->tick(now);
+  }
+  void feed(std::uint32_t from_seq, std::uint32_t count, std::uint64_t ts_offset_us = 0) {
+    for (std::uint32_t k = from_seq; k < from_seq + count; ++k) {
+      session->on_packet(hub_packet(sample(k, ts_offset_us + 10000ULL * k)), now);
+    }
+  }
+  // Fills the window (2 s at 100 Hz) so that the solve runs, then lets the fake solver answer.
+  void fill_and_solve() {
+    feed(0, 201);
+    tick();
+  }
+  nlohmann::ordered_json outcome() const { return session->status()["operation"]["outcome"]; }
+  std::string state() const { return session->status()["operation"]["state"].get<std::string>(); }
+
+  TempDir dir;
+  HistoryStore store{dir.path};
+  SessionConfig config;
+  FakeLink link;
+  FakeSolver* solver = nullptr;
+  std::unique_ptr<Session> session;
+  std::uint64_t now = 1000000;
+};
+
+TEST_F(SessionTest, HandshakeReadsRecordAndStartsStreaming) {
+  connect();
+  const auto st = session->status();
+  EXPECT_TRUE(st["connected"].get<bool>());
+  EXPECT_TRUE(st["streaming"].get<bool>());
+  EXPECT_EQ(st["current"]["source"], "default");
+  EXPECT_EQ(state(), "collecting");  // plug-in calibration
+}
+
+TEST_F(SessionTest, WindowFillsWithUniformTimesAndIsSolved) {
+  connect();
+  feed(0, 150);
+  EXPECT_EQ(state(), "collecting");
+  EXPECT_TRUE(solver->submitted.empty());
+  feed(150, 51);
+  ASSERT_EQ(solver->submitted.size(), 1U);
+  const io::Recording& w = solver->submitted[0];
+  ASSERT_EQ(w.size(), 201U);
+  for (std::size_t i = 1; i < w.size(); ++i) {
+    EXPECT_NEAR(w.t_s[i] - w.t_s[i - 1], 0.01, 1e-9);
+  }
+  EXPECT_TRUE(w.has_quat[0] && w.has_mag[2] && w.has_imu[1]);
+}
+
+TEST_F(SessionTest, ShortGapIsInterpolatedLongGapRestartsWindow) {
+  connect();
+  feed(0, 50);
+  feed(53, 10);  // samples 50..52 lost
+  auto in = session->status()["ingest"];
+  EXPECT_EQ(in["lost"], 3);
+  EXPECT_EQ(in["interpolated"], 3);
+  EXPECT_EQ(session->status()["operation"]["frames"], 63);
+  EXPECT_EQ(session->status()["operation"]["window_restarts"], 0);
+  feed(100, 10);  // 37 lost: more than max_interpolated_gap
+  const auto op = session->status()["operation"];
+  EXPECT_EQ(op["window_restarts"], 1);
+  EXPECT_NE(op["last_restart_reason"].get<std::string>().find("missing"), std::string::npos);
+  EXPECT_EQ(op["frames"], 10);
+}
+
+TEST_F(SessionTest, TimeJumpRestartsWindowAndDuplicatesAreDropped) {
+  connect();
+  feed(0, 50);
+  session->on_packet(hub_packet(sample(49, 490000)), now);  // duplicate
+  EXPECT_EQ(session->status()["operation"]["frames"], 50);
+  // Next sequence number, but the clock leaps a second ahead.
+  session->on_packet(hub_packet(sample(50, 1500000)), now);
+  const auto st = session->status();
+  EXPECT_EQ(st["ingest"]["time_jumps"], 1);
+  EXPECT_EQ(st["ingest"]["lost"], 0);
+  EXPECT_EQ(st["operation"]["window_restarts"], 1);
+  EXPECT_EQ(st["operation"]["last_restart_reason"], "hub clock jumped");
+  EXPECT_EQ(st["operation"]["frames"], 1);
+}
+
+TEST_F(SessionTest, PushAckAndReadBackVerify) {
+  connect();
+  fill_and_solve();
+  EXPECT_EQ(state(), "pushing");
+  tick();
+  link::Packet set = link.take();
+  ASSERT_EQ(set.id, proto::MsgId::kSetLeverArms);
+  const auto rec = link::decode<proto::SetLeverArms>(set);
+  ASSERT_TRUE(rec.has_value());
+  EXPECT_EQ(rec->record.generation, 1U);
+  EXPECT_EQ(rec->record.source, proto::LeverSource::kHost);
+  EXPECT_FLOAT_EQ(rec->record.lever_m[0], 0.10F);
+  EXPECT_TRUE(std::isnan(rec->record.std_m[10]));  // +inf from the solver is "unobservable" (NaN) on the wire
+  session->on_packet(hub_packet(proto::Ack{proto::MsgId::kSetLeverArms, set.seq, 0}), now);
+  tick();
+  link::Packet get = link.take();
+  ASSERT_EQ(get.id, proto::MsgId::kGetLeverArms);
+  session->on_packet(hub_packet(rec->record), now);
+  session->on_packet(hub_packet(proto::Ack{proto::MsgId::kGetLeverArms, get.seq, 0}), now);
+  EXPECT_EQ(state(), "done");
+  const auto o = outcome();
+  EXPECT_EQ(o["outcome"], "verified");
+  EXPECT_TRUE(o["verified"].get<bool>());
+  EXPECT_EQ(session->status()["current"]["generation"], 1);
+
+  // The history is on disk, atomically replaced, and a new session for the serial reads it back.
+  std::ifstream in(store.path_for(0x1234));
+  ASSERT_TRUE(in.good());
+  std::stringstream ss;
+  ss << in.rdbuf();
+  const auto doc = nlohmann::ordered_json::parse(ss.str());
+  ASSERT_EQ(doc["history"].size(), 1U);
+  EXPECT_EQ(doc["history"][0]["outcome"], "verified");
+  EXPECT_EQ(::access((store.path_for(0x1234) + ".tmp").c_str(), F_OK), -1);
+  Session again(0x1234, config, std::make_unique<FakeSolver>(), &store);
+  EXPECT_EQ(again.show()["history"].size(), 1U);
+  EXPECT_EQ(again.show()["current"]["generation"], 1);
+}
+
+TEST_F(SessionTest, NackThatIsNotTransientFailsWithoutRetry) {
+  connect();
+  fill_and_solve();
+  tick();
+  link::Packet set = link.take();
+  session->on_packet(
+      hub_packet(proto::Nack{proto::MsgId::kSetLeverArms, set.seq, proto::NackReason::kInvalidState, 0}), now);
+  EXPECT_EQ(state(), "failed");
+  EXPECT_EQ(outcome()["outcome"], "nack");
+  EXPECT_NE(outcome()["message"].get<std::string>().find("invalid_state"), std::string::npos);
+  tick(1000000);
+  EXPECT_TRUE(link.sent.empty());  // no retry, no read-back
+  EXPECT_EQ(session->status()["current"]["source"], "default");
+}
+
+TEST_F(SessionTest, BusyNackIsRetriedThenVerified) {
+  connect();
+  fill_and_solve();
+  tick();
+  link::Packet set1 = link.take();
+  session->on_packet(hub_packet(proto::Nack{proto::MsgId::kSetLeverArms, set1.seq, proto::NackReason::kBusy, 0}),
+                     now);
+  link::Packet set2 = link.take();
+  ASSERT_EQ(set2.id, proto::MsgId::kSetLeverArms);
+  EXPECT_NE(set2.seq, set1.seq);
+  EXPECT_EQ(std::vector<std::uint8_t>(set1.payload().begin(), set1.payload().end()),
+            std::vector<std::uint8_t>(set2.payload().begin(), set2.payload().end()));
+  session->on_packet(hub_packet(proto::Ack{proto::MsgId::kSetLeverArms, set2.seq, 0}), now);
+  tick();
+  link::Packet get = link.take();
+  session->on_packet(hub_packet(link::decode<proto::SetLeverArms>(set2)->record), now);
+  session->on_packet(hub_packet(proto::Ack{proto::MsgId::kGetLeverArms, get.seq, 0}), now);
+  EXPECT_EQ(outcome()["outcome"], "verified");
+}
+
+TEST_F(SessionTest, LostAckIsRetriedAndAnAckToAnEarlierAttemptCounts) {
+  connect();
+  fill_and_solve();
+  tick();
+  link::Packet set1 = link.take();
+  tick(150000);  // past the 100 ms timeout: second attempt
+  link::Packet set2 = link.take();
+  ASSERT_EQ(set2.id, proto::MsgId::kSetLeverArms);
+  // The first attempt's Ack arrives late: it is the same record, so it completes the push.
+  session->on_packet(hub_packet(proto::Ack{proto::MsgId::kSetLeverArms, set1.seq, 0}), now);
+  EXPECT_EQ(state(), "verifying");
+}
+
+TEST_F(SessionTest, NoAnswerAtAllTimesOutAfterRetries) {
+  connect();
+  fill_and_solve();
+  for (int i = 0; i < 10; ++i) {
+    tick(150000);
+  }
+  std::size_t sets = 0;
+  for (const auto& p : link.sent) {
+    sets += p.id == proto::MsgId::kSetLeverArms ? 1U : 0U;
+  }
+  EXPECT_EQ(sets, 3U);  // one attempt + command_retries
+  EXPECT_EQ(outcome()["outcome"], "timeout");
+}
+
+TEST_F(SessionTest, ReadBackMismatchFails) {
+  connect();
+  fill_and_solve();
+  tick();
+  link::Packet set = link.take();
+  session->on_packet(hub_packet(proto::Ack{proto::MsgId::kSetLeverArms, set.seq, 0}), now);
+  tick();
+  link::Packet get = link.take();
+  proto::LeverArms other = link::decode<proto::SetLeverArms>(set)->record;
+  other.lever_m[4] += 0.001F;
+  session->on_packet(hub_packet(other), now);
+  session->on_packet(hub_packet(proto::Ack{proto::MsgId::kGetLeverArms, get.seq, 0}), now);
+  EXPECT_EQ(state(), "failed");
+  EXPECT_EQ(outcome()["outcome"], "readback_mismatch");
+  EXPECT_EQ(session->status()["current"]["source"], "default");  // what the hub holds is not taken as pushed
+}
+
+TEST_F(SessionTest, NotOkResultIsNotPushed) {
+  solver->status = calib::CalibStatus::kInsufficientExcitation;
+  connect();
+  fill_and_solve();
+  EXPECT_EQ(outcome()["outcome"], "not_ok");
+  tick();
+  for (const auto& p : link.sent) {
+    EXPECT_NE(p.id, proto::MsgId::kSetLeverArms);
+  }
+}
+
+TEST_F(SessionTest, UnplugDuringPushFailsAndReplugStartsANewWindow) {
+  connect();
+  fill_and_solve();
+  tick();
+  (void)link.take();
+  session->detach(now, "unplugged");
+  EXPECT_EQ(outcome()["outcome"], "disconnected");
+  FakeLink second;
+  session->attach(&second, test_info(), now);
+  EXPECT_EQ(state(), "collecting");
+  EXPECT_EQ(session->status()["connections"], 2);
+}
+
+TEST_F(SessionTest, UnplugMidWindowRestartsTheWindowOnReplug) {
+  connect();
+  feed(0, 100);
+  session->detach(now, "unplugged");
+  EXPECT_EQ(state(), "collecting");
+  FakeLink second;
+  session->attach(&second, test_info(), now);
+  const auto op = session->status()["operation"];
+  EXPECT_EQ(op["state"], "collecting");
+  EXPECT_EQ(op["window_restarts"], 1);
+  EXPECT_EQ(op["last_restart_reason"], "device reconnected");
+}
+
+TEST_F(SessionTest, SolveOnCommandAndTimeSync) {
+  connect();
+  feed(0, 50);
+  std::string why;
+  ASSERT_TRUE(session->solve_now(&why));
+  tick();
+  ASSERT_EQ(solver->submitted.size(), 1U);
+  EXPECT_EQ(solver->submitted[0].size(), 50U);
+  EXPECT_FALSE(session->solve_now(&why));
+}
+
+// ---------------------------------------------------------------------------------------------------------------
+
+TEST(ClockSync, OffsetAndDriftFromRoundTrips) {
+  ClockSync c;
+  // Hub clock = 5 s + 1.0001 x host (100 ppm fast); 200 us round trips.
+  for (int i = 0; i < 20; ++i) {
+    const std::uint64_t host = 1000000ULL + 500000ULL * static_cast<std::uint64_t>(i);
+    const auto hub = static_cast<std::uint64_t>(5e6 + 1.0001 * (static_cast<double>(host) + 100.0));
+    EXPECT_TRUE(c.add(host, host + 200, hub));
+  }
+  EXPECT_NEAR(c.drift_ppm(), 100.0, 1.0);
+  const double host_of = c.hub_to_host_us(static_cast<std::uint64_t>(5e6 + 1.0001 * 8e6));
+  EXPECT_NEAR(host_of, 8e6, 5.0);
+  EXPECT_EQ(c.jumps(), 0U);
+  // The hub reboots: its clock starts again near zero.
+  EXPECT_FALSE(c.add(20000000, 20000200, 1000));
+  EXPECT_EQ(c.jumps(), 1U);
+  EXPECT_EQ(c.samples(), 1U);
+}
+
+TEST(ExcitationMeter, StillSuitIsInsufficientAndSaysWhatToDo) {
+  ExcitationMeter m(0.5);
+  std::array<io::ImuRow, io::kImuCount> row{};
+  for (auto& r : row) {
+    r.acc_mps2 = {0.0, 0.0, 9.81};
+  }
+  for (int k = 0; k < 500; ++k) {
+    m.add(0.01 * k, row);
+  }
+  const ExcitationReport r = m.evaluate();
+  EXPECT_TRUE(r.available);
+  EXPECT_FALSE(r.sufficient());
+  EXPECT_LT(r.hip.score, 0.5);
+  EXPECT_NE(r.hip.hint.find("swing the leg"), std::string::npos);
+  EXPECT_NE(r.knee.hint.find("bend"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace legcal::session
