@@ -24,3 +24,10 @@ else()
     set_tests_properties(fuzz.${t} PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 180)
   endforeach()
 endif()
+
+# legcald end to end: the daemon, fake hubs on the local transport (tests/fakehub) and the CLI (tests/cli/daemon.sh).
+foreach(c IN ITEMS plugin unplug two_suits nack config)
+  add_test(NAME cli.daemon_${c} COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/daemon.sh $<TARGET_FILE:legcald>
+           $<TARGET_FILE:legcal> $<TARGET_FILE:legcal_fake_hub> ${c})
+  set_tests_properties(cli.daemon_${c} PROPERTIES TIMEOUT 300)
+endforeach()

@@ -401,8 +401,8 @@ TEST_F(SessionTest, SolveOnCommandAndTimeSync) {
 TEST(ClockSync, OffsetAndDriftFromRoundTrips) {
   ClockSync c;
   // Hub clock = 5 s + 1.0001 x host (100 ppm fast); 200 us round trips.
-  for (int i = 0; i < 20; ++i) {
-    const std::uint64_t host = 1000000ULL + 500000ULL * static_cast<std::uint64_t>(i);
+  for (std::uint64_t i = 0; i < 20; ++i) {
+    const std::uint64_t host = 1000000 + 500000 * i;
     const auto hub = static_cast<std::uint64_t>(5e6 + 1.0001 * (static_cast<double>(host) + 100.0));
     EXPECT_TRUE(c.add(host, host + 200, hub));
   }

@@ -1,3 +1,4 @@
+find_package(CLI11 REQUIRED)
 # The simulated hub of the daemon's integration tests and benchmark (a library, and a process for the shell tests).
 add_library(legcal_fake_hub_lib STATIC fake_hub.cpp)
 target_include_directories(legcal_fake_hub_lib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})

@@ -1,0 +1,185 @@
+#!/usr/bin/env bash
+# End to end: legcald + fake hubs on the local transport + the legcal CLI. One case per run:
+#   plugin      plug-in calibration: window, solve, SetLeverArms, Ack, read-back; show, status, push, record;
+#               accuracy against the simulator's truth; the history file on disk
+#   unplug      the hub unplugs mid-window and comes back rebooted: the calibration still completes
+#   two_suits   a HID suit and a CAN suit at once, each calibrated and verified on its own
+#   nack        a hub that refuses SetLeverArms: outcome nack, exit 4, nothing on the hub; and a hub whose
+#               read-back differs: outcome readback_mismatch
+#   config      legcald refuses a bad config naming the line and key; --check-config; --help
+# usage: daemon.sh LEGCALD LEGCAL FAKE_HUB CASE
+set -euo pipefail
+legcald="$1"
+legcal="$2"
+hub="$3"
+case="$4"
+dir="$(mktemp -d /tmp/legcal_it_XXXXXX)"
+pids=()
+cleanup() {
+  for p in "${pids[@]}"; do kill "$p" 2>/dev/null || true; done
+  for p in "${pids[@]}"; do wait "$p" 2>/dev/null || true; done
+  rm -rf "$dir"
+}
+trap cleanup EXIT
+fail() {
+  echo "FAIL ($case): $*" >&2
+  echo "--- legcald log ---" >&2
+  tail -n 40 "$dir/legcald.log" >&2 || true
+  exit 1
+}
+mkdir -p "$dir/sim" "$dir/state"
+sock="$dir/legcald.sock"
+export LEGCAL_SOCKET="$sock"
+
+# Hub clocks run 5x real time, so a 20 s window fills in about 4 s of the test's time.
+start_daemon() {
+  cat >"$dir/legcald.conf" <<EOF
+# integration test
+control_socket = $sock
+state_dir = $dir/state
+sim_dir = $dir/sim
+usb = false
+window_s = 20
+max_window_s = 60
+scan_interval_ms = 100
+log_level = debug
+$1
+EOF
+  "$legcald" --config "$dir/legcald.conf" >"$dir/legcald.log" 2>&1 &
+  pids+=($!)
+  for _ in $(seq 100); do [ -S "$sock" ] && return 0; sleep 0.1; done
+  fail "legcald did not create its socket"
+}
+start_hub() {  # name serial [fake hub options...]
+  local name="$1" serial="$2"
+  shift 2
+  "$hub" --socket "$dir/sim/$name" --serial "$serial" --speed 5 --truth "$dir/$serial.truth.json" "$@" \
+    >"$dir/$serial.hub.log" 2>&1 &
+  pids+=($!)
+}
+json_get() {  # file python-expression-on-j
+  python3 -c "import json,sys; j=json.load(open(sys.argv[1])); print($2)" "$1"
+}
+
+case "$case" in
+plugin)
+  start_daemon ""
+  start_hub suit1.hid.sock cafe0001 --seed 3
+  "$legcal" devices --wait-for 1 --timeout 20 >/dev/null || fail "device did not appear"
+  rc=0
+  "$legcal" calibrate --attach --device cafe0001 --json >"$dir/cal.json" || rc=$?
+  [ "$rc" -eq 0 ] || fail "calibrate exited $rc: $(cat "$dir/cal.json")"
+  [ "$(json_get "$dir/cal.json" 'j["outcome"]["outcome"]')" = verified ] || fail "not verified: $(cat "$dir/cal.json")"
+  [ "$(json_get "$dir/cal.json" 'j["outcome"]["acked"]')" = True ] || fail "no Ack recorded"
+  # The pushed lever arms against the simulator's truth (consumer-MEMS noise, 20 s window).
+  json_get "$dir/cal.json" 'json.dumps(j["outcome"]["result"])' >"$dir/result.json"
+  "$legcal" compare "$dir/result.json" "$dir/cafe0001.truth.json" >"$dir/compare.txt" || fail "compare failed"
+  rmse=$(sed -n 's/^RMSE over the 4 vectors: \([0-9.]*\) mm.*/\1/p' "$dir/compare.txt")
+  python3 -c "import sys; sys.exit(0 if float('$rmse') < 10.0 else 1)" || fail "RMSE $rmse mm against the truth"
+  # What the hub holds, as the daemon read it back, and the history.
+  "$legcal" show --device cafe0001 --json >"$dir/show.json" || fail "show exited $?"
+  [ "$(json_get "$dir/show.json" 'j["show"]["current"]["source"]')" = host ] || fail "current record not from host"
+  [ "$(json_get "$dir/show.json" 'j["show"]["current"]["generation"]')" = 1 ] || fail "generation not 1"
+  [ "$(json_get "$dir/show.json" 'j["show"]["current"]["record_hex"] == j["show"]["history"][-1]["record"]["record_hex"]')" = True ] ||
+    fail "current record differs from the pushed one"
+  state_file="$dir/state/00000000cafe0001.json"
+  [ -f "$state_file" ] || fail "no state file"
+  [ "$(json_get "$state_file" 'j["history"][-1]["outcome"]')" = verified ] || fail "state file history"
+  [ ! -e "$state_file.tmp" ] || fail "temporary state file left behind"
+  "$legcal" status --device cafe0001 --json >"$dir/status.json" || fail "status exited $?"
+  [ "$(json_get "$dir/status.json" 'j["status"][0]["time_sync"]["valid"]')" = True ] || fail "no time sync"
+  [ "$(json_get "$dir/status.json" 'j["status"][0]["ingest"]["time_jumps"]')" = 0 ] || fail "time jumps"
+  "$legcal" status >/dev/null || fail "text status exited $?"
+  # Push again: generation 2, verified.
+  "$legcal" push --device cafe0001 --json >"$dir/push.json" || fail "push exited $?"
+  [ "$(json_get "$dir/push.json" 'j["outcome"]["outcome"]')" = verified ] || fail "re-push not verified"
+  [ "$(json_get "$dir/push.json" 'j["outcome"]["record"]["generation"]')" = 2 ] || fail "re-push generation"
+  # Record a second of frames and read the file back.
+  "$legcal" record --device cafe0001 --duration 1 --out "$dir/rec.lcr" >/dev/null || fail "record exited $?"
+  "$legcal" export "$dir/rec.lcr" --csv "$dir/rec.csv" >"$dir/export.txt" || fail "export of the recording failed"
+  n=$(sed -n 's/^exported \([0-9]*\) samples.*/\1/p' "$dir/export.txt")
+  [ "${n:-0}" -gt 100 ] || fail "recording has ${n:-0} samples"
+  # A bad request is answered, and the daemon lives on.
+  rc=0
+  "$legcal" show --device ffff --json >/dev/null 2>"$dir/err.txt" || rc=$?
+  [ "$rc" -eq 1 ] && grep -q unknown_device "$dir/err.txt" || fail "unknown device: rc $rc $(cat "$dir/err.txt")"
+  "$legcal" devices >/dev/null || fail "daemon gone after a bad request"
+  ;;
+unplug)
+  start_daemon ""
+  start_hub suit1.hid.sock cafe0002 --seed 4 --unplug-after 8 --unplug-for 1.5
+  "$legcal" devices --wait-for 1 --timeout 20 >/dev/null || fail "device did not appear"
+  rc=0
+  "$legcal" calibrate --attach --device cafe0002 --json >"$dir/cal.json" || rc=$?
+  [ "$rc" -eq 0 ] || fail "calibrate exited $rc: $(cat "$dir/cal.json")"
+  [ "$(json_get "$dir/cal.json" 'j["outcome"]["outcome"]')" = verified ] || fail "not verified"
+  [ "$(json_get "$dir/cal.json" 'j["outcome"]["window_restarts"]')" -ge 1 ] || fail "window was not restarted"
+  "$legcal" status --device cafe0002 --json >"$dir/status.json"
+  [ "$(json_get "$dir/status.json" 'j["status"][0]["connections"]')" = 2 ] || fail "not reconnected once"
+  grep -q "unplug" "$dir/legcald.log" || grep -q "detached" "$dir/legcald.log" || fail "no detach in the log"
+  ;;
+two_suits)
+  start_daemon ""
+  start_hub left.hid.sock cafe0003 --seed 5
+  start_hub right.can.sock cafe0004 --seed 6 --node 9
+  "$legcal" devices --wait-for 2 --timeout 20 >/dev/null || fail "two devices did not appear"
+  "$legcal" calibrate --attach --device cafe0003 --json >"$dir/a.json" &
+  a=$!
+  "$legcal" calibrate --attach --device cafe0004 --json >"$dir/b.json" &
+  b=$!
+  rc_a=0; rc_b=0
+  wait "$a" || rc_a=$?
+  wait "$b" || rc_b=$?
+  [ "$rc_a" -eq 0 ] && [ "$rc_b" -eq 0 ] || fail "exit $rc_a / $rc_b"
+  [ "$(json_get "$dir/a.json" 'j["outcome"]["outcome"]')" = verified ] || fail "HID suit not verified"
+  [ "$(json_get "$dir/b.json" 'j["outcome"]["outcome"]')" = verified ] || fail "CAN suit not verified"
+  "$legcal" status --device cafe0004 --json >"$dir/sb.json"
+  json_get "$dir/sb.json" 'j["status"][0]["link"]' | grep -q "sim-can" || fail "second suit not on CAN"
+  json_get "$dir/sb.json" 'j["status"][0]["link"]' | grep -q "node 9" || fail "CAN node not learnt"
+  # Different suits, different lever arms.
+  [ "$(python3 -c "import json; a=json.load(open('$dir/a.json')); b=json.load(open('$dir/b.json')); print(a['outcome']['record']['l_mA'] != b['outcome']['record']['l_mA'])")" = True ] ||
+    fail "both suits got the same lever arms"
+  ;;
+nack)
+  start_daemon ""
+  start_hub refuses.hid.sock cafe0005 --seed 7 --nack always
+  start_hub corrupt.can.sock cafe0006 --seed 8 --corrupt-readback
+  "$legcal" devices --wait-for 2 --timeout 20 >/dev/null || fail "devices did not appear"
+  rc=0
+  "$legcal" calibrate --attach --device cafe0005 --json >"$dir/n.json" || rc=$?
+  [ "$rc" -eq 4 ] || fail "nacked calibrate exited $rc, expected 4"
+  [ "$(json_get "$dir/n.json" 'j["outcome"]["outcome"]')" = nack ] || fail "outcome not nack"
+  json_get "$dir/n.json" 'j["outcome"]["message"]' | grep -q storage_failure || fail "nack reason missing"
+  json_get "$dir/n.json" 'j["outcome"]["message"]' | grep -q "after 4 attempts" || fail "storage failure not retried"
+  "$legcal" show --device cafe0005 --json >"$dir/show.json"
+  [ "$(json_get "$dir/show.json" 'j["show"]["current"]["source"]')" = default ] || fail "nacked record taken as current"
+  rc=0
+  "$legcal" calibrate --attach --device cafe0006 --json >"$dir/m.json" || rc=$?
+  [ "$rc" -eq 4 ] || fail "corrupt read-back exited $rc, expected 4"
+  [ "$(json_get "$dir/m.json" 'j["outcome"]["outcome"]')" = readback_mismatch ] || fail "outcome not readback_mismatch"
+  ;;
+config)
+  printf 'window_s = 20\nwindow = 3\n' >"$dir/bad.conf"
+  rc=0
+  "$legcald" --config "$dir/bad.conf" 2>"$dir/err.txt" || rc=$?
+  [ "$rc" -eq 1 ] || fail "bad config exited $rc"
+  grep -q "bad.conf:2: key 'window'" "$dir/err.txt" || fail "error does not name line and key: $(cat "$dir/err.txt")"
+  printf 'excitation_target = 2\n' >"$dir/bad2.conf"
+  rc=0
+  "$legcald" --config "$dir/bad2.conf" 2>"$dir/err2.txt" || rc=$?
+  [ "$rc" -eq 1 ] && grep -q "bad2.conf:1: key 'excitation_target'" "$dir/err2.txt" || fail "range error: $(cat "$dir/err2.txt")"
+  printf 'window_s = 25\nsim_dir = off\n' >"$dir/good.conf"
+  "$legcald" --config "$dir/good.conf" --check-config >"$dir/eff.txt" || fail "--check-config exited $?"
+  grep -q "^window_s = 25$" "$dir/eff.txt" && grep -q "^sim_dir = off$" "$dir/eff.txt" || fail "effective config"
+  "$legcald" --help | grep -q -- "--check-config" || fail "--help"
+  "$legcal" --help | grep -q "devices" || fail "legcal --help lacks devices"
+  # Without a daemon the CLI says so and exits 1.
+  rc=0
+  LEGCAL_SOCKET="$dir/none.sock" "$legcal" devices 2>"$dir/err3.txt" || rc=$?
+  [ "$rc" -eq 1 ] && grep -q "is legcald running" "$dir/err3.txt" || fail "no-daemon message: $(cat "$dir/err3.txt")"
+  ;;
+*)
+  fail "unknown case"
+  ;;
+esac
+echo "daemon $case: all checks passed"
