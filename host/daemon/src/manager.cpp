@@ -3,6 +3,7 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <cctype>
 #include <chrono>
 #include <set>
 
@@ -238,9 +239,19 @@ std::vector<std::shared_ptr<session::Session>> DeviceManager::sessions() const {
 std::shared_ptr<session::Session> DeviceManager::find(const std::string& id, std::string* code,
                                                       std::string* why) const {
   const auto all = sessions();
+  std::string want;
+  for (const char ch : id) {
+    want.push_back(static_cast<char>(std::tolower(static_cast<unsigned char>(ch))));
+  }
+  // A serial is 16 hex digits; it may be given with or without its leading zeros, or as a unique prefix.
+  const auto matches = [&](std::uint64_t serial) {
+    const std::string full = session::serial_text(serial);
+    const std::string stripped = full.substr(std::min(full.find_first_not_of('0'), full.size() - 1));
+    return full.compare(0, want.size(), want) == 0 || stripped.compare(0, want.size(), want) == 0;
+  };
   std::vector<std::shared_ptr<session::Session>> match;
   for (const auto& s : all) {
-    if (id.empty() ? s->connected() : session::serial_text(s->serial()).compare(0, id.size(), id) == 0) {
+    if (id.empty() ? s->connected() : matches(s->serial())) {
       match.push_back(s);
     }
   }
