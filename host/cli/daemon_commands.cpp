@@ -1,8 +1,6 @@
 // `legcal devices | status | calibrate (without --input) | push | show | record`: clients of legcald's control
 // socket (host/daemon/README.md). Exit status: 0 success; 1 error (daemon unreachable, unknown device, bad
 // request); 3 calibrated but the result is not to be trusted (not pushed); 4 the push or its read-back failed.
-#include <unistd.h>
-
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -12,6 +10,7 @@
 #include <thread>
 
 #include <nlohmann/json.hpp>
+#include <unistd.h>
 
 #include "commands.hpp"
 #include "legcal/daemon/client.hpp"
@@ -142,15 +141,13 @@ class ProgressView {
     const ordered_json& ex = p["excitation"];
     const double target = ex.value("target", 0.5);
     char head[256];
-    std::snprintf(head, sizeof(head), "device %s  %-10s %6.1f / %.1f s  %zu frames%s%s",
-                  p.value("device", "?").c_str(), p.value("state", "?").c_str(), p.value("elapsed_s", 0.0),
-                  p.value("window_s", 0.0), p.value("frames", std::size_t{0}),
-                  p.value("connected", true) ? "" : "  (device unplugged: waiting)",
-                  p.value("window_restarts", 0) > 0
-                      ? ("  restarts " + std::to_string(p["window_restarts"].get<int>()) + " (" +
-                         p.value("last_restart_reason", "") + ")")
-                            .c_str()
-                      : "");
+    std::snprintf(head, sizeof(head), "device %s  %-10s %6.1f / %.1f s  %zu frames%s%s", p.value("device", "?").c_str(),
+                  p.value("state", "?").c_str(), p.value("elapsed_s", 0.0), p.value("window_s", 0.0),
+                  p.value("frames", std::size_t{0}), p.value("connected", true) ? "" : "  (device unplugged: waiting)",
+                  p.value("window_restarts", 0) > 0 ? ("  restarts " + std::to_string(p["window_restarts"].get<int>()) +
+                                                       " (" + p.value("last_restart_reason", "") + ")")
+                                                          .c_str()
+                                                    : "");
     std::string lines = head;
     lines += "\n";
     if (!ex.value("available", false)) {
@@ -256,8 +253,8 @@ void add_daemon_commands(CLI::App& app) {
     cmd->add_option("--wait-for", *wait_for, "wait until this many devices are connected")->check(CLI::Range(0, 1000));
     cmd->add_option("--timeout", *timeout_s, "seconds to wait with --wait-for")->capture_default_str();
     cmd->callback([c, wait_for, timeout_s]() {
-      const auto deadline = std::chrono::steady_clock::now() +
-                            std::chrono::milliseconds(static_cast<long long>(*timeout_s * 1000.0));
+      const auto deadline =
+          std::chrono::steady_clock::now() + std::chrono::milliseconds(static_cast<long long>(*timeout_s * 1000.0));
       for (;;) {
         const auto a = request(*c, {{"cmd", "devices"}});
         if (!a) {
@@ -318,9 +315,8 @@ void add_daemon_commands(CLI::App& app) {
         std::printf("  time sync: %s, offset %.0f us, drift %.1f ppm, best round trip %llu us\n",
                     ts.value("valid", false) ? "valid" : "none", ts.value("offset_us", 0.0), ts.value("drift_ppm", 0.0),
                     ts.value("min_rtt_us", 0ULL));
-        std::printf("  operation %llu (%s): %s, %.1f / %.1f s\n", op.value("op", 0ULL),
-                    op.value("kind", "").c_str(), op.value("state", "?").c_str(), op.value("elapsed_s", 0.0),
-                    op.value("window_s", 0.0));
+        std::printf("  operation %llu (%s): %s, %.1f / %.1f s\n", op.value("op", 0ULL), op.value("kind", "").c_str(),
+                    op.value("state", "?").c_str(), op.value("elapsed_s", 0.0), op.value("window_s", 0.0));
         std::printf("  lever arms on the hub:\n");
         print_record(s["current"]);
       }
@@ -384,7 +380,8 @@ void add_daemon_commands(CLI::App& app) {
     CLI::App* cmd = app.add_subcommand("record", "Record a hub's frames into a recording file (.lcr) via legcald");
     add_common(cmd, c.get(), true);
     cmd->add_option("--out,-o", *out, "recording file to create (never overwritten)")->required();
-    cmd->add_option("--duration", *duration_s, "seconds to record")->check(CLI::Range(0.1, 3600.0))
+    cmd->add_option("--duration", *duration_s, "seconds to record")
+        ->check(CLI::Range(0.1, 3600.0))
         ->capture_default_str();
     cmd->callback([c, out, duration_s]() {
       io::RecWriter writer;

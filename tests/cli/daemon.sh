@@ -171,6 +171,8 @@ config)
   printf 'window_s = 25\nsim_dir = off\n' >"$dir/good.conf"
   "$legcald" --config "$dir/good.conf" --check-config >"$dir/eff.txt" || fail "--check-config exited $?"
   grep -q "^window_s = 25$" "$dir/eff.txt" && grep -q "^sim_dir = off$" "$dir/eff.txt" || fail "effective config"
+  "$legcald" --config "$(dirname "$0")/../../host/daemon/dist/legcald.conf" --check-config >/dev/null ||
+    fail "the shipped dist/legcald.conf does not validate"
   "$legcald" --help | grep -q -- "--check-config" || fail "--help"
   "$legcal" --help | grep -q "devices" || fail "legcal --help lacks devices"
   # Without a daemon the CLI says so and exits 1.

@@ -1,9 +1,6 @@
 // Links over the local transport (HID and CAN flavours) against a hand-made hub end, the config parser, and the
 // control server's strict request parsing and size limit.
-#include <sys/socket.h>
-#include <sys/stat.h>
-#include <sys/un.h>
-#include <unistd.h>
+#include "legcal/daemon/daemon.hpp"
 
 #include <cstdlib>
 #include <thread>
@@ -11,10 +8,13 @@
 #include <gtest/gtest.h>
 #include <spdlog/sinks/null_sink.h>
 #include <spdlog/spdlog.h>
+#include <sys/socket.h>
+#include <sys/stat.h>
+#include <sys/un.h>
+#include <unistd.h>
 
 #include "legcal/daemon/client.hpp"
 #include "legcal/daemon/config.hpp"
-#include "legcal/daemon/daemon.hpp"
 #include "legcal/link/links.hpp"
 #include "legcal/link/local_socket.hpp"
 #include "legcal/proto/can.hpp"
@@ -71,11 +71,10 @@ TEST(LocalTransport, HidLinkBothWays) {
     const auto rn = proto::encode_hid_reports(proto::kHidReportIdIn, Span<const std::uint8_t>(frame.data(), *fn),
                                               Span<std::uint8_t>(reports));
     for (std::size_t i = 0; i < *rn; ++i) {
-      ASSERT_TRUE(link::datagram_send(*hub,
-                                      Span<const std::uint8_t>(reports.data() + i * proto::kHidReportSize,
-                                                               proto::kHidReportSize),
-                                      1000)
-                      .has_value());
+      ASSERT_TRUE(
+          link::datagram_send(
+              *hub, Span<const std::uint8_t>(reports.data() + i * proto::kHidReportSize, proto::kHidReportSize), 1000)
+              .has_value());
     }
   }
   std::vector<link::Packet> packets;

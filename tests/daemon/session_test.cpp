@@ -1,6 +1,6 @@
 // Session logic against a fake link and a fake solver, on virtual time: handshake, ingest (gaps, time jumps,
 // duplicates), window filling, push with Ack / Nack / retry / timeout, read-back verification, history file.
-#include <unistd.h>
+#include "legcal/session/session.hpp"
 
 #include <cstdio>
 #include <cstdlib>
@@ -9,9 +9,10 @@
 #include <sstream>
 
 #include <gtest/gtest.h>
+#include <unistd.h>
 
 #include "legcal/link/link.hpp"
-#include "legcal/session/session.hpp"
+#include "legcal/sim/simulator.hpp"
 
 namespace legcal::session {
 namespace {
@@ -274,8 +275,8 @@ TEST_F(SessionTest, NackThatIsNotTransientFailsWithoutRetry) {
   fill_and_solve();
   tick();
   link::Packet set = link.take();
-  session->on_packet(
-      hub_packet(proto::Nack{proto::MsgId::kSetLeverArms, set.seq, proto::NackReason::kInvalidState, 0}), now);
+  session->on_packet(hub_packet(proto::Nack{proto::MsgId::kSetLeverArms, set.seq, proto::NackReason::kInvalidState, 0}),
+                     now);
   EXPECT_EQ(state(), "failed");
   EXPECT_EQ(outcome()["outcome"], "nack");
   EXPECT_NE(outcome()["message"].get<std::string>().find("invalid_state"), std::string::npos);
@@ -289,8 +290,7 @@ TEST_F(SessionTest, BusyNackIsRetriedThenVerified) {
   fill_and_solve();
   tick();
   link::Packet set1 = link.take();
-  session->on_packet(hub_packet(proto::Nack{proto::MsgId::kSetLeverArms, set1.seq, proto::NackReason::kBusy, 0}),
-                     now);
+  session->on_packet(hub_packet(proto::Nack{proto::MsgId::kSetLeverArms, set1.seq, proto::NackReason::kBusy, 0}), now);
   link::Packet set2 = link.take();
   ASSERT_EQ(set2.id, proto::MsgId::kSetLeverArms);
   EXPECT_NE(set2.seq, set1.seq);
@@ -431,6 +431,52 @@ TEST(ExcitationMeter, StillSuitIsInsufficientAndSaysWhatToDo) {
   EXPECT_LT(r.hip.score, 0.5);
   EXPECT_NE(r.hip.hint.find("swing the leg"), std::string::npos);
   EXPECT_NE(r.knee.hint.find("bend"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace legcal::session
+
+namespace legcal::session {
+namespace {
+
+// The meter on the simulator's axis-isolation phase (one joint DOF at a time) and on its rich motion.
+TEST(ExcitationMeter, NamesTheMissingMovementOnSimulatedMotion) {
+  sim::SimConfig c;
+  c.motion_type = 1;
+  c.seed = 2;
+  c.duration_s = 60.0;
+  c.noise = sim::consumer_mems(100.0);
+  const sim::SimOutput s = sim::simulate(c);
+  for (const auto& w : s.truth.isolation) {
+    ExcitationMeter m(0.5);
+    for (std::size_t k = 0; k < s.rec.size(); ++k) {
+      if (s.rec.t_s[k] >= w.t0_s && s.rec.t_s[k] < w.t1_s) {
+        m.add(s.rec.t_s[k], s.rec.rows[k]);
+      }
+    }
+    const ExcitationReport r = m.evaluate();
+    SCOPED_TRACE(w.dof);
+    EXPECT_FALSE(r.sufficient());
+    if (w.dof == "hip_flex" || w.dof == "hip_abd" || w.dof == "hip_rot") {
+      EXPECT_FALSE(r.hip.sufficient);
+      EXPECT_NE(r.hip.hint.find("one axis only"), std::string::npos) << r.hip.hint;
+      EXPECT_NE(r.knee.hint.find("bend and straighten the knee"), std::string::npos) << r.knee.hint;
+    }
+    if (w.dof == "knee_flex") {
+      EXPECT_NE(r.hip.hint.find("swing the leg at the hip"), std::string::npos) << r.hip.hint;
+      EXPECT_FALSE(r.knee.sufficient);
+      EXPECT_TRUE(r.knee_hinge);
+    }
+  }
+  ExcitationMeter m(0.5);
+  for (std::size_t k = 0; k < s.rec.size(); ++k) {
+    if (s.rec.t_s[k] >= s.truth.main_motion_start_s) {
+      m.add(s.rec.t_s[k], s.rec.rows[k]);
+    }
+  }
+  const ExcitationReport r = m.evaluate();
+  EXPECT_TRUE(r.sufficient()) << "hip " << r.hip.score << " knee " << r.knee.score;
+  EXPECT_TRUE(r.hip.hint.empty() && r.knee.hint.empty());
 }
 
 }  // namespace

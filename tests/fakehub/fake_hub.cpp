@@ -1,13 +1,13 @@
 #include "fake_hub.hpp"
 
-#include <unistd.h>
-
 #include <chrono>
 #include <cmath>
 #include <cstring>
 #include <map>
 #include <thread>
 #include <vector>
+
+#include <unistd.h>
 
 #include "legcal/link/local_socket.hpp"
 #include "legcal/proto/can.hpp"
@@ -64,9 +64,9 @@ struct FakeHub::Impl {
       frame[1] = proto::kSync1;
       std::memcpy(frame.data() + 2, packet.data(), packet.size());
       std::array<std::uint8_t, 5 * proto::kHidReportSize> reports{};
-      const auto n = proto::encode_hid_reports(proto::kHidReportIdIn,
-                                               Span<const std::uint8_t>(frame.data(), packet.size() + 2),
-                                               Span<std::uint8_t>(reports));
+      const auto n =
+          proto::encode_hid_reports(proto::kHidReportIdIn, Span<const std::uint8_t>(frame.data(), packet.size() + 2),
+                                    Span<std::uint8_t>(reports));
       for (std::size_t i = 0; n && i < *n; ++i) {
         (void)link::datagram_send(
             conn, Span<const std::uint8_t>(reports.data() + i * proto::kHidReportSize, proto::kHidReportSize), 1000);
@@ -112,7 +112,8 @@ struct FakeHub::Impl {
         if (!streaming) {
           streaming = true;
           stream_start_hub_us = hub_now_us();
-          next_sample = static_cast<std::uint64_t>(std::ceil(static_cast<double>(stream_start_hub_us) * 1e-6 * o.rate_hz));
+          next_sample =
+              static_cast<std::uint64_t>(std::ceil(static_cast<double>(stream_start_hub_us) * 1e-6 * o.rate_hz));
         }
         ack(p.id, p.seq);
         send(info);  // "once when streaming starts"
@@ -127,8 +128,9 @@ struct FakeHub::Impl {
         stats.sets_received.fetch_add(1);
         const auto m = proto::decode<proto::SetLeverArms>(p);
         if (!m) {
-          nack(p.id, p.seq, m.error() == proto::Error::kBadValue ? proto::NackReason::kBadRecordCrc
-                                                                   : proto::NackReason::kBadPayload);
+          nack(
+              p.id, p.seq,
+              m.error() == proto::Error::kBadValue ? proto::NackReason::kBadRecordCrc : proto::NackReason::kBadPayload);
           return;
         }
         if (o.drop_first_set && sets == 1) {

@@ -1,13 +1,13 @@
 #include "legcal/daemon/client.hpp"
 
+#include <cerrno>
+#include <cstdlib>
+#include <cstring>
+
 #include <poll.h>
 #include <sys/socket.h>
 #include <sys/un.h>
 #include <unistd.h>
-
-#include <cerrno>
-#include <cstdlib>
-#include <cstring>
 
 namespace legcal::control {
 

@@ -1,9 +1,5 @@
 #include "legcal/daemon/config.hpp"
 
-#include "legcal/daemon/client.hpp"
-
-#include <unistd.h>
-
 #include <cerrno>
 #include <cmath>
 #include <cstdlib>
@@ -12,6 +8,10 @@
 #include <map>
 #include <set>
 #include <sstream>
+
+#include <unistd.h>
+
+#include "legcal/daemon/client.hpp"
 
 namespace legcal::daemon {
 namespace {
@@ -102,9 +102,8 @@ Setter session_double(double session::SessionConfig::*field, double lo, double h
 }
 
 Setter session_bool(bool session::SessionConfig::*field) {
-  return [=](const std::string& v, DaemonConfig& c, std::string* why) {
-    return parse_bool(v, &(c.session.*field), why);
-  };
+  return
+      [=](const std::string& v, DaemonConfig& c, std::string* why) { return parse_bool(v, &(c.session.*field), why); };
 }
 
 Setter path_key(std::string DaemonConfig::*field, bool allow_off) {

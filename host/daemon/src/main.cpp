@@ -1,12 +1,11 @@
 // legcald: the host daemon. Finds hubs (USB-HID, SocketCAN, sim sockets), calibrates them, pushes the lever arms
 // back and keeps a history per device; a control socket serves the `legcal` CLI (host/daemon/README.md).
-#include <signal.h>
-
 #include <cstdio>
 #include <cstdlib>
 #include <iostream>
 
 #include <CLI/CLI.hpp>
+#include <signal.h>
 #include <spdlog/sinks/stdout_color_sinks.h>
 #include <spdlog/spdlog.h>
 
@@ -37,10 +36,8 @@ int run(const Args& a) {
   }
   // Command-line options override the file: each goes through the same validation as a file line.
   std::string overrides;
-  const std::pair<const char*, const std::string*> opts[] = {{"control_socket", &a.socket},
-                                                             {"state_dir", &a.state_dir},
-                                                             {"sim_dir", &a.sim_dir},
-                                                             {"log_level", &a.log_level}};
+  const std::pair<const char*, const std::string*> opts[] = {
+      {"control_socket", &a.socket}, {"state_dir", &a.state_dir}, {"sim_dir", &a.sim_dir}, {"log_level", &a.log_level}};
   for (const auto& [key, value] : opts) {
     if (!value->empty()) {
       overrides += std::string(key) + " = " + *value + "\n";

@@ -1,11 +1,11 @@
-#include <fcntl.h>
-#include <poll.h>
-#include <unistd.h>
-
 #include <algorithm>
 #include <cctype>
 #include <chrono>
 #include <set>
+
+#include <fcntl.h>
+#include <poll.h>
+#include <unistd.h>
 
 #include "legcal/daemon/daemon.hpp"
 

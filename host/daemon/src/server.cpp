@@ -1,16 +1,16 @@
-#include <grp.h>
-#include <poll.h>
-#include <sys/socket.h>
-#include <sys/stat.h>
-#include <sys/un.h>
-#include <unistd.h>
-
 #include <cerrno>
 #include <chrono>
 #include <cmath>
 #include <cstring>
 #include <functional>
 #include <set>
+
+#include <grp.h>
+#include <poll.h>
+#include <sys/socket.h>
+#include <sys/stat.h>
+#include <sys/un.h>
+#include <unistd.h>
 
 #include "legcal/daemon/daemon.hpp"
 #include "legcal/io/rec_file.hpp"
@@ -325,8 +325,8 @@ void ControlServer::serve(int fd) {
       const std::string line = buf.substr(0, nl);
       buf.erase(0, nl + 1);
       if (line.size() + 1 > limit) {
-        (void)send_all(fd, error_json(nullptr, "too_large", "request over " + std::to_string(limit) + " bytes").dump() +
-                               "\n");
+        (void)send_all(
+            fd, error_json(nullptr, "too_large", "request over " + std::to_string(limit) + " bytes").dump() + "\n");
         alive = false;
         break;
       }
@@ -334,8 +334,8 @@ void ControlServer::serve(int fd) {
     }
     if (buf.size() > limit) {
       // No newline within the limit: the rest of this line cannot be trusted to end, so the connection ends.
-      (void)send_all(fd, error_json(nullptr, "too_large", "request over " + std::to_string(limit) + " bytes").dump() +
-                             "\n");
+      (void)send_all(
+          fd, error_json(nullptr, "too_large", "request over " + std::to_string(limit) + " bytes").dump() + "\n");
       break;
     }
   }
@@ -375,7 +375,9 @@ void ControlServer::handle_line(const std::string& line, const std::function<boo
   auto error = [&](const std::string& code, const std::string& msg) { (void)emit(error_json(r.id, code, msg).dump()); };
 
   if (r.cmd == "version") {
-    (void)reply({{"daemon", "legcald"}, {"version", kVersion}, {"protocol_version", proto::kProtocolVersion},
+    (void)reply({{"daemon", "legcald"},
+                 {"version", kVersion},
+                 {"protocol_version", proto::kProtocolVersion},
                  {"sources", devices_.sources_json()}});
     return;
   }

@@ -1,17 +1,17 @@
 #include "legcal/link/discovery.hpp"
 
+#include <algorithm>
+#include <atomic>
+#include <cerrno>
+#include <cstring>
+#include <thread>
+
 #include <dirent.h>
 #include <fcntl.h>
 #include <libusb-1.0/libusb.h>
 #include <sys/inotify.h>
 #include <sys/stat.h>
 #include <unistd.h>
-
-#include <algorithm>
-#include <atomic>
-#include <cerrno>
-#include <cstring>
-#include <thread>
 
 #include "legcal/link/hidapi.hpp"
 #include "legcal/link/socketcan.hpp"

@@ -1,10 +1,10 @@
 #include "legcal/link/hidapi.hpp"
 
-#include <dlfcn.h>
-#include <hidapi/hidapi.h>
-
 #include <cstring>
 #include <mutex>
+
+#include <dlfcn.h>
+#include <hidapi/hidapi.h>
 
 #include "legcal/proto/hid.hpp"
 
@@ -127,7 +127,7 @@ Expected<const HidApi*, LinkFailure> load_hidapi(HidBackend backend) {
 }
 
 Expected<std::vector<HidDeviceEntry>, LinkFailure> enumerate_hid(HidBackend backend, std::uint16_t vid,
-                                                                std::uint16_t pid) {
+                                                                 std::uint16_t pid) {
   const auto api = load_hidapi(backend);
   if (!api) {
     return make_unexpected(api.error());

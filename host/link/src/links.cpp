@@ -61,15 +61,15 @@ Expected<void, LinkFailure> HidLink::send_packet(Span<const std::uint8_t> packet
   frame[1] = proto::kSync1;
   std::memcpy(frame.data() + proto::kSyncSize, packet.data(), packet.size());
   std::array<std::uint8_t, proto::hid_reports_for(proto::kMaxFrameSize) * proto::kHidReportSize> reports{};
-  const auto n = proto::encode_hid_reports(
-      proto::kHidReportIdOut, Span<const std::uint8_t>(frame.data(), packet.size() + proto::kSyncSize),
-      Span<std::uint8_t>(reports));
+  const auto n = proto::encode_hid_reports(proto::kHidReportIdOut,
+                                           Span<const std::uint8_t>(frame.data(), packet.size() + proto::kSyncSize),
+                                           Span<std::uint8_t>(reports));
   if (!n) {
     return fail(LinkError::kEncode, proto::to_string(n.error()));
   }
   for (std::size_t i = 0; i < *n; ++i) {
-    auto w = transport_->write(
-        Span<const std::uint8_t>(reports.data() + i * proto::kHidReportSize, proto::kHidReportSize));
+    auto w =
+        transport_->write(Span<const std::uint8_t>(reports.data() + i * proto::kHidReportSize, proto::kHidReportSize));
     if (!w) {
       return w;
     }
@@ -181,8 +181,7 @@ Expected<std::size_t, LinkFailure> CanLink::poll(std::vector<Packet>* out, int t
       break;
     }
     const auto parts = proto::parse_can_id(f.id);
-    if (parts && (parts->direction != proto::Direction::kToHost ||
-                  (node_id_ != 0 && parts->node_id != node_id_))) {
+    if (parts && (parts->direction != proto::Direction::kToHost || (node_id_ != 0 && parts->node_id != node_id_))) {
       ++other_nodes_;
       continue;
     }

@@ -1,14 +1,14 @@
 #include "legcal/link/local_socket.hpp"
 
+#include <cerrno>
+#include <chrono>
+#include <cstring>
+
 #include <poll.h>
 #include <sys/socket.h>
 #include <sys/stat.h>
 #include <sys/un.h>
 #include <unistd.h>
-
-#include <cerrno>
-#include <chrono>
-#include <cstring>
 
 namespace legcal::link {
 namespace {
@@ -39,7 +39,8 @@ int wait_for(int fd, short events, int timeout_ms) {
     if (errno != EINTR) {
       return -1;
     }
-    const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(deadline - std::chrono::steady_clock::now());
+    const auto left =
+        std::chrono::duration_cast<std::chrono::milliseconds>(deadline - std::chrono::steady_clock::now());
     timeout_ms = timeout_ms < 0 ? -1 : static_cast<int>(left.count() > 0 ? left.count() : 0);
   }
 }
@@ -77,20 +78,26 @@ Expected<Fd, LinkFailure> seqpacket_connect(const std::string& path) {
 }
 
 Expected<Fd, LinkFailure> seqpacket_listen(const std::string& path, unsigned mode) {
+  // Bound and listening under a temporary name first, then renamed into place: a watcher that sees the name
+  // appear can connect at once (a socket that exists but does not listen yet refuses connections).
+  const std::string tmp = path + ".tmp";
   sockaddr_un addr{};
-  if (!make_address(path, &addr)) {
+  if (!make_address(tmp, &addr)) {
     return fail(LinkError::kOpenFailed, "socket path too long: '" + path + "'");
   }
   Fd fd(::socket(AF_UNIX, SOCK_SEQPACKET | SOCK_CLOEXEC, 0));
   if (!fd.valid()) {
     return fail(LinkError::kOpenFailed, errno_text("socket for", path));
   }
-  ::unlink(path.c_str());
+  ::unlink(tmp.c_str());
   if (::bind(fd.get(), reinterpret_cast<const sockaddr*>(&addr), sizeof(addr)) != 0) {
-    return fail(LinkError::kOpenFailed, errno_text("bind", path));
+    return fail(LinkError::kOpenFailed, errno_text("bind", tmp));
   }
-  if (::chmod(path.c_str(), static_cast<mode_t>(mode)) != 0 || ::listen(fd.get(), 4) != 0) {
-    return fail(LinkError::kOpenFailed, errno_text("listen", path));
+  if (::chmod(tmp.c_str(), static_cast<mode_t>(mode)) != 0 || ::listen(fd.get(), 4) != 0 ||
+      ::rename(tmp.c_str(), path.c_str()) != 0) {
+    const std::string e = errno_text("listen", path);
+    ::unlink(tmp.c_str());
+    return fail(LinkError::kOpenFailed, e);
   }
   return fd;
 }

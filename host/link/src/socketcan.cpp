@@ -1,5 +1,10 @@
 // SocketCAN raw sockets with CAN FD. Tested against the kernel only in the QEMU guest (tests/hil): the build
 // machine's kernel has no vcan. The frame handling above it (CanLink) is the one the local transport tests run.
+#include "legcal/link/socketcan.hpp"
+
+#include <cerrno>
+#include <cstring>
+
 #include <linux/can.h>
 #include <linux/can/raw.h>
 #include <net/if.h>
@@ -8,12 +13,8 @@
 #include <sys/socket.h>
 #include <unistd.h>
 
-#include <cerrno>
-#include <cstring>
-
-#include "legcal/link/local_socket.hpp"
 #include "legcal/link/links.hpp"
-#include "legcal/link/socketcan.hpp"
+#include "legcal/link/local_socket.hpp"
 
 namespace legcal::link {
 
@@ -118,7 +119,8 @@ namespace {
 
 class SocketCanTransport final : public FrameTransport {
  public:
-  SocketCanTransport(std::string ifname, std::uint8_t node, bool fd) : ifname_(std::move(ifname)), node_(node), fd_(fd) {}
+  SocketCanTransport(std::string ifname, std::uint8_t node, bool fd)
+      : ifname_(std::move(ifname)), node_(node), fd_(fd) {}
   Expected<void, LinkFailure> open() override {
     auto s = open_can_socket(ifname_, fd_, node_);
     if (!s) {

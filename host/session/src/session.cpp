@@ -1,7 +1,5 @@
 #include "legcal/session/session.hpp"
 
-#include <sys/stat.h>
-
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -10,6 +8,8 @@
 #include <future>
 #include <limits>
 #include <sstream>
+
+#include <sys/stat.h>
 
 #include "legcal/io/file.hpp"
 
@@ -150,7 +150,9 @@ ordered_json record_to_json(const proto::LeverArms& r) {
   ordered_json j;
   j["generation"] = r.generation;
   j["created_unix_s"] = r.created_unix_s;
-  j["source"] = r.source == proto::LeverSource::kHost ? "host" : r.source == proto::LeverSource::kOnHub ? "hub" : "default";
+  j["source"] = r.source == proto::LeverSource::kHost    ? "host"
+                : r.source == proto::LeverSource::kOnHub ? "hub"
+                                                         : "default";
   j["method"] = r.method <= static_cast<std::uint8_t>(calib::Method::kAuto)
                     ? calib::to_string(static_cast<calib::Method>(r.method))
                     : "unknown";
@@ -251,8 +253,7 @@ bool HistoryStore::save(std::uint64_t serial, const ordered_json& doc, std::stri
 
 // ---------------------------------------------------------------------------------------------------------------
 
-Session::Session(std::uint64_t serial, SessionConfig config, std::unique_ptr<Solver> solver,
-                 const HistoryStore* store)
+Session::Session(std::uint64_t serial, SessionConfig config, std::unique_ptr<Solver> solver, const HistoryStore* store)
     : serial_(serial),
       config_(std::move(config)),
       solver_(std::move(solver)),
@@ -563,8 +564,8 @@ void Session::complete_locked(Answer a, const proto::Ack* ack, const proto::Nack
         t_acked_us_ = now_us;
         op_state_ = OpState::kVerifying;
         queue_.push_front(Purpose::kVerify);
-      } else if (a == Answer::kNack && (nack->reason == proto::NackReason::kBusy ||
-                                        nack->reason == proto::NackReason::kStorageFailure) &&
+      } else if (a == Answer::kNack &&
+                 (nack->reason == proto::NackReason::kBusy || nack->reason == proto::NackReason::kStorageFailure) &&
                  o.attempts <= config_.command_retries) {
         // Transient on the hub's side: the same record again, as after a timeout.
         outstanding_ = o;
@@ -586,10 +587,9 @@ void Session::complete_locked(Answer a, const proto::Ack* ack, const proto::Nack
         finish_locked(OpState::kDone, "verified", "", now_us);
       } else if (a == Answer::kAck) {
         finish_locked(OpState::kFailed, "readback_mismatch",
-                      received_record_bytes_.empty()
-                          ? std::string("GetLeverArms was acked without a LeverArms record")
-                          : "GetLeverArms returned " + to_hex(received_record_bytes_) + ", pushed " +
-                                to_hex(pushing_bytes_),
+                      received_record_bytes_.empty() ? std::string("GetLeverArms was acked without a LeverArms record")
+                                                     : "GetLeverArms returned " + to_hex(received_record_bytes_) +
+                                                           ", pushed " + to_hex(pushing_bytes_),
                       now_us);
       } else {
         finish_locked(OpState::kFailed, "verify_failed",
@@ -829,9 +829,9 @@ void Session::finish_locked(OpState final_state, const std::string& outcome, con
     e["window_restarts"] = window_restarts_;
     e["excitation"] = {{"hip", op_excitation_.hip.score}, {"knee", op_excitation_.knee.score}};
   }
-  const bool pushed = pushing_.has_value() && (final_state == OpState::kDone || outcome == "nack" ||
-                                               outcome == "timeout" || outcome == "readback_mismatch" ||
-                                               outcome == "verify_failed" || outcome == "disconnected");
+  const bool pushed = pushing_.has_value() &&
+                      (final_state == OpState::kDone || outcome == "nack" || outcome == "timeout" ||
+                       outcome == "readback_mismatch" || outcome == "verify_failed" || outcome == "disconnected");
   e["pushed"] = pushed && link_ != nullptr;
   e["acked"] = t_acked_us_ != 0;
   e["verified"] = outcome == "verified";
@@ -964,8 +964,12 @@ ordered_json Session::excitation_json_locked() const {
   ordered_json j;
   j["available"] = excitation_.available;
   const auto joint = [](const JointExcitation& x) {
-    return ordered_json{{"score", x.score},       {"sufficient", x.sufficient}, {"rms_rate_rad_s", x.rms_rate_rad_s},
-                        {"axis_spread", x.axis_spread}, {"weakest", x.weakest}, {"hint", x.hint}};
+    return ordered_json{{"score", x.score},
+                        {"sufficient", x.sufficient},
+                        {"rms_rate_rad_s", x.rms_rate_rad_s},
+                        {"axis_spread", x.axis_spread},
+                        {"weakest", x.weakest},
+                        {"hint", x.hint}};
   };
   j["hip"] = joint(excitation_.hip);
   j["knee"] = joint(excitation_.knee);
@@ -1009,26 +1013,22 @@ ordered_json Session::status() const {
   if (info_) {
     j["device"] = device_info_to_json(*info_);
   }
-  j["ingest"] = {{"samples", samples_},
-                 {"lost", lost_samples_},
-                 {"interpolated", interpolated_samples_},
-                 {"time_jumps", time_jumps_},
-                 {"late", late_samples_},
-                 {"unusable", unusable_samples_},
-                 {"bad_messages", bad_messages_},
-                 {"stray_answers", stray_answers_},
-                 {"events", events_}};
-  j["link_stats"] = {{"packets_rx", link_stats_.packets_rx}, {"packets_tx", link_stats_.packets_tx},
-                     {"units_rx", link_stats_.units_rx},     {"units_tx", link_stats_.units_tx},
-                     {"bad_units", link_stats_.bad_units},   {"bad_crc", link_stats_.bad_crc},
-                     {"lost_packets", link_stats_.lost_packets}, {"duplicates", link_stats_.duplicates},
+  j["ingest"] = {
+      {"samples", samples_},           {"lost", lost_samples_},           {"interpolated", interpolated_samples_},
+      {"time_jumps", time_jumps_},     {"late", late_samples_},           {"unusable", unusable_samples_},
+      {"bad_messages", bad_messages_}, {"stray_answers", stray_answers_}, {"events", events_}};
+  j["link_stats"] = {{"packets_rx", link_stats_.packets_rx},
+                     {"packets_tx", link_stats_.packets_tx},
+                     {"units_rx", link_stats_.units_rx},
+                     {"units_tx", link_stats_.units_tx},
+                     {"bad_units", link_stats_.bad_units},
+                     {"bad_crc", link_stats_.bad_crc},
+                     {"lost_packets", link_stats_.lost_packets},
+                     {"duplicates", link_stats_.duplicates},
                      {"late", link_stats_.late}};
-  j["time_sync"] = {{"valid", clock_.valid()},
-                    {"offset_us", clock_.offset_us()},
-                    {"drift_ppm", clock_.drift_ppm()},
-                    {"min_rtt_us", clock_.min_rtt_us()},
-                    {"samples", clock_.samples()},
-                    {"jumps", clock_.jumps()}};
+  j["time_sync"] = {{"valid", clock_.valid()},         {"offset_us", clock_.offset_us()},
+                    {"drift_ppm", clock_.drift_ppm()}, {"min_rtt_us", clock_.min_rtt_us()},
+                    {"samples", clock_.samples()},     {"jumps", clock_.jumps()}};
   j["operation"] = progress_locked();
   j["current"] = device_record_ ? record_to_json(*device_record_) : ordered_json(nullptr);
   j["last_log"] = last_log_;

@@ -16,7 +16,8 @@ struct DaemonConfig {
   std::string control_socket;  ///< default: $XDG_RUNTIME_DIR/legcal/legcald.sock, else /run/legcal/legcald.sock
   std::string socket_group;    ///< group owning the control socket (empty: the daemon's own)
   unsigned socket_mode = 0660;
-  std::string state_dir;  ///< default: $STATE_DIRECTORY, $XDG_STATE_HOME/legcal, /var/lib/legcal (root) or ~/.local/state/legcal
+  std::string state_dir;  ///< default: $STATE_DIRECTORY, $XDG_STATE_HOME/legcal, /var/lib/legcal (root) or
+                          ///< ~/.local/state/legcal
   std::string sim_dir;    ///< default: $XDG_RUNTIME_DIR/legcal/sim, else /run/legcal/sim; "off" disables
   bool usb = true;
   std::uint16_t usb_vid = 0x1209;  ///< pid.codes; the hub's USB ids (host/daemon/README.md)

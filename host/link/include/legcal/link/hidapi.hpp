@@ -39,6 +39,6 @@ struct HidDeviceEntry {
 
 /// The hub's HID interfaces present now (vendor usage page 0xFF00 only, where the backend reports usages).
 [[nodiscard]] Expected<std::vector<HidDeviceEntry>, LinkFailure> enumerate_hid(HidBackend backend, std::uint16_t vid,
-                                                                              std::uint16_t pid);
+                                                                               std::uint16_t pid);
 
 }  // namespace legcal::link

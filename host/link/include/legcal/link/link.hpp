@@ -54,9 +54,9 @@ struct Packet {
   proto::MsgId id = proto::MsgId::kStartStream;
   std::uint8_t version = 0;
   std::uint8_t seq = 0;
-  bool late = false;          ///< arrived after a newer packet of its sender
-  std::uint64_t rx_us = 0;    ///< host monotonic clock (steady_clock) when the link delivered it
-  std::size_t size = 0;       ///< bytes used in bytes
+  bool late = false;        ///< arrived after a newer packet of its sender
+  std::uint64_t rx_us = 0;  ///< host monotonic clock (steady_clock) when the link delivered it
+  std::size_t size = 0;     ///< bytes used in bytes
   std::array<std::uint8_t, proto::kMaxPacketSize> bytes{};  ///< the whole packet, len .. CRC-16
 
   [[nodiscard]] Span<const std::uint8_t> payload() const noexcept {
@@ -78,10 +78,10 @@ template <typename M>
 struct LinkStats {
   std::uint64_t packets_rx = 0;
   std::uint64_t packets_tx = 0;
-  std::uint64_t units_rx = 0;     ///< HID reports or CAN frames received
-  std::uint64_t units_tx = 0;     ///< HID reports or CAN frames sent
-  std::uint64_t bad_units = 0;    ///< reports with a wrong id or length, malformed CAN frames, foreign CAN ids
-  std::uint64_t bad_crc = 0;      ///< frames or reassembled packets whose CRC-16 failed
+  std::uint64_t units_rx = 0;   ///< HID reports or CAN frames received
+  std::uint64_t units_tx = 0;   ///< HID reports or CAN frames sent
+  std::uint64_t bad_units = 0;  ///< reports with a wrong id or length, malformed CAN frames, foreign CAN ids
+  std::uint64_t bad_crc = 0;    ///< frames or reassembled packets whose CRC-16 failed
   std::uint64_t bytes_skipped = 0;
   std::uint64_t lost_packets = 0;  ///< link sequence gaps (packets lost on the wire or in a host queue)
   std::uint64_t duplicates = 0;

@@ -34,9 +34,9 @@
 namespace legcal::session {
 
 struct SessionConfig {
-  double window_s = 30.0;           ///< calibration window (hub time)
-  double max_window_s = 90.0;       ///< solve at this length even if the meter never says "enough"
-  double excitation_target = 0.5;   ///< meter score each joint must reach before the window may end
+  double window_s = 30.0;            ///< calibration window (hub time)
+  double max_window_s = 90.0;        ///< solve at this length even if the meter never says "enough"
+  double excitation_target = 0.5;    ///< meter score each joint must reach before the window may end
   bool calibrate_on_connect = true;  ///< plug-in calibration: start a window when a hub attaches
   bool auto_push = true;             ///< push an ok result to the hub without being asked
   std::uint32_t command_timeout_ms = 500;
@@ -159,8 +159,7 @@ class Session {
   void begin_solve_locked(std::uint64_t now_us, const char* trigger);
   void on_solved_locked(SolveOutput out, std::uint64_t now_us);
   void begin_push_locked(const proto::LeverArms& rec, std::uint64_t now_us);
-  void finish_locked(OpState final_state, const std::string& outcome, const std::string& message,
-                     std::uint64_t now_us);
+  void finish_locked(OpState final_state, const std::string& outcome, const std::string& message, std::uint64_t now_us);
   void save_locked();
   [[nodiscard]] nlohmann::ordered_json progress_locked() const;
   [[nodiscard]] nlohmann::ordered_json excitation_json_locked() const;
@@ -214,7 +213,7 @@ class Session {
   OpState op_state_ = OpState::kIdle;
   bool op_push_ = true;
   double op_window_s_ = 30.0;
-  bool pending_start_ = false;   ///< a calibration waits for a connection
+  bool pending_start_ = false;  ///< a calibration waits for a connection
   bool pending_solve_ = false;
   std::uint32_t window_restarts_ = 0;
   std::string last_restart_reason_;
