@@ -1,6 +1,8 @@
 find_package(GTest REQUIRED)
 include(GoogleTest)
 add_subdirectory(unit)
+add_subdirectory(fakehub)
+add_subdirectory(daemon)
 
 add_test(NAME cli.simulate_calibrate COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/simulate_calibrate.sh $<TARGET_FILE:legcal>)
 add_test(NAME cli.eval_quick COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/eval_quick.sh $<TARGET_FILE:legcal>)
@@ -27,3 +29,10 @@ endif()
 if(TARGET legcal_hal_linux)
   add_subdirectory(hil)
 endif()
+
+# legcald end to end: the daemon, fake hubs on the local transport (tests/fakehub) and the CLI (tests/cli/daemon.sh).
+foreach(c IN ITEMS plugin unplug two_suits nack config)
+  add_test(NAME cli.daemon_${c} COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/daemon.sh $<TARGET_FILE:legcald>
+           $<TARGET_FILE:legcal> $<TARGET_FILE:legcal_fake_hub> ${c})
+  set_tests_properties(cli.daemon_${c} PROPERTIES TIMEOUT 300)
+endforeach()
