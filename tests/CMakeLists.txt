@@ -1,6 +1,7 @@
 find_package(GTest REQUIRED)
 include(GoogleTest)
 add_subdirectory(unit)
+add_subdirectory(firmware)
 add_subdirectory(fakehub)
 add_subdirectory(daemon)
 
