@@ -5,8 +5,8 @@
 //
 // Why 20 Hz: the calibration motion lies below about 3 Hz, and on the simulator's MEMS windows the lever arms
 // from 20 Hz frames are as good as from 100 Hz ones (decimation below 20 Hz starts to cost on type-2 motion).
-// Why fixed point: the steps (5 mm/s^2, 1 mrad/s, 10 mrad/s^2, 2^-14) are far below the sensors' noise, so the
-// quantisation moves the lever arms by micrometres.
+// Why fixed point: the steps (5 mm/s^2, 1 mrad/s, 10 mrad/s^2, 2^-14) are below the sensors' noise; on a 30 s
+// MEMS window the quantisation moved the lever arms by up to 0.06 mm (tests/unit/window_test.cpp).
 #pragma once
 
 #include <array>
