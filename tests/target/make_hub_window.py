@@ -22,8 +22,12 @@ Layout, little endian (read by firmware/sensing/include/legcal/fw/replay_imu.hpp
 """
 import json
 import math
+import os
 import struct
 import sys
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from make_window import median_rate_hz, read_csv  # noqa: E402  (the same CSV reading as the test-image window)
 
 HEADER_BYTES = 128
 G = 9.80665
@@ -42,24 +46,11 @@ def main(argv):
         sys.stderr.write("usage: make_hub_window.py RECORDING.csv TRUTH.json OUT.bin\n")
         return 2
     csv_path, truth_path, out_path = argv[1:]
-    header = None
-    rows = []
-    with open(csv_path, encoding="ascii") as f:
-        for line in f:
-            line = line.strip()
-            if not line or line.startswith("#"):
-                continue
-            fields = [x.strip() for x in line.split(",")]
-            if header is None:
-                header = {name: i for i, name in enumerate(fields)}
-                continue
-            rows.append([float(x) for x in fields])
+    header, rows = read_csv(csv_path)
     if header is None or not rows:
         sys.stderr.write("make_hub_window.py: no header or no rows in %s\n" % csv_path)
         return 1
-    t = [r[header["t"]] for r in rows]
-    dt = sorted(t[i + 1] - t[i] for i in range(len(t) - 1))
-    rate_hz = int(round(1.0 / dt[len(dt) // 2]))
+    rate_hz = int(round(median_rate_hz(header, rows)))
     samples = bytearray()
     for r in rows:
         values = []

@@ -31,14 +31,11 @@ HEADER_BYTES = 128
 FLOATS_PER_FRAME = 30
 
 
-def main(argv):
-    if len(argv) != 4:
-        sys.stderr.write("usage: make_window.py RECORDING.csv TRUTH.json OUT.bin\n")
-        return 2
-    csv_path, truth_path, out_path = argv[1:]
+def read_csv(path):
+    """Header map (column name -> index) and rows of floats of a legcal CSV recording ('#' lines skipped)."""
     header = None
     rows = []
-    with open(csv_path, encoding="ascii") as f:
+    with open(path, encoding="ascii") as f:
         for line in f:
             line = line.strip()
             if not line or line.startswith("#"):
@@ -48,6 +45,21 @@ def main(argv):
                 header = {name: i for i, name in enumerate(fields)}
                 continue
             rows.append([float(x) for x in fields])
+    return header, rows
+
+
+def median_rate_hz(header, rows):
+    t = [r[header["t"]] for r in rows]
+    dt = sorted(t[i + 1] - t[i] for i in range(len(t) - 1))
+    return 1.0 / dt[len(dt) // 2]
+
+
+def main(argv):
+    if len(argv) != 4:
+        sys.stderr.write("usage: make_window.py RECORDING.csv TRUTH.json OUT.bin\n")
+        return 2
+    csv_path, truth_path, out_path = argv[1:]
+    header, rows = read_csv(csv_path)
     if header is None or not rows:
         sys.stderr.write("make_window.py: no header or no rows in %s\n" % csv_path)
         return 1
@@ -65,9 +77,7 @@ def main(argv):
             else:
                 values += [1.0, 0.0, 0.0, 0.0]
         frames += struct.pack("<%df" % FLOATS_PER_FRAME, *values)
-    t = [r[header["t"]] for r in rows]
-    dt = sorted(t[i + 1] - t[i] for i in range(len(t) - 1))
-    rate_hz = 1.0 / dt[len(dt) // 2]
+    rate_hz = median_rate_hz(header, rows)
 
     with open(truth_path, encoding="utf-8") as f:
         truth = json.load(f)
