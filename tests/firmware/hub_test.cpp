@@ -302,6 +302,27 @@ TEST_F(Bench, SetLeverArmsIsStoredAndReadBackByteForByte) {
   EXPECT_EQ(got[1].id, MsgId::kAck);
 }
 
+TEST_F(Bench, AnAckedResetIsTheLastThingTheHubSaysEvenMidStream) {
+  make_hub();
+  (void)command(proto::StartStream{});
+  run_for(50'000);
+  (void)drain();
+  // The reset arrives on the very tick a sample is due: the hub must not stream after acknowledging it.
+  clock.t_us = hub->next_sample_us() - 1000;
+  proto::Reset reset;
+  reset.kind = proto::ResetKind::kReboot;
+  const std::uint8_t r = command(reset);
+  clock.t_us += 1000;
+  hub->tick();
+  EXPECT_TRUE(hub->reset_requested());
+  hub->tick();
+  const auto got = drain();
+  ASSERT_FALSE(got.empty());
+  EXPECT_EQ(got.back().id, MsgId::kAck);
+  EXPECT_EQ(got.back().as<proto::Ack>().command, MsgId::kReset);
+  EXPECT_EQ(got.back().as<proto::Ack>().command_seq, r);
+}
+
 TEST_F(Bench, StoredLeverArmsSurviveARestartOfTheHub) {
   store.record = some_record();
   make_hub();

@@ -135,6 +135,9 @@ proto::DeviceInfo Hub::device_info() const noexcept {
 
 void Hub::tick() noexcept {
   link_.poll(*this);
+  if (reset_requested_) {
+    return;  // an acked Reset is the last thing this instance says: the board rebuilds it before the next tick
+  }
   const std::uint64_t now = clock_.now_us();
   if (now >= next_sample_us_) {
     const std::uint64_t late = now - next_sample_us_;
