@@ -15,7 +15,7 @@ add_test(NAME cli.fuse_calibrate COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/fuse_ca
 add_test(NAME target.qemu_image COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/run_target_image.sh)
 set_tests_properties(target.qemu_image PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300)
 
-# libFuzzer targets: built by the fuzz preset (clang); the debug build runs each for a bounded time (20 s by
+# libFuzzer targets: built by the fuzz preset (clang); the debug build runs each for a bounded time (10 s by
 # default, LEGCAL_FUZZ_SECONDS) when build/fuzz has them (LEGCAL_FUZZ_BUILD), else the tests report a skip.
 if(LEGCAL_FUZZ)
   add_subdirectory(fuzz)

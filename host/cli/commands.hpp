@@ -15,6 +15,8 @@ void add_bench_command(CLI::App& app);
 /// Recording files to and from CSV recordings (rec_commands.cpp).
 void add_export_command(CLI::App& app);
 void add_import_command(CLI::App& app);
+/// replay, import-xio (replay_command.cpp).
+void add_replay_commands(CLI::App& app);
 
 /// Clients of legcald: devices, status, push, show, record (daemon_commands.cpp).
 void add_daemon_commands(CLI::App& app);

@@ -15,6 +15,7 @@ int main(int argc, char** argv) {
   legcal::eval::add_eval_command(app);
   legcal::cli::add_export_command(app);
   legcal::cli::add_import_command(app);
+  legcal::cli::add_replay_commands(app);
   legcal::cli::add_daemon_commands(app);
   CLI11_PARSE(app, argc, argv);
   return 0;

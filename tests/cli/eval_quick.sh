@@ -6,7 +6,8 @@ dir="$(mktemp -d)"
 trap 'rm -rf "$dir"' EXIT
 fail() { echo "FAIL: $*" >&2; exit 1; }
 
-"$bin" eval --quick --out "$dir/out" >"$dir/stdout.txt" 2>"$dir/stderr.txt" || fail "eval exited $?: $(cat "$dir/stderr.txt")"
+# One configuration per type: this checks the CLI and the report, not the statistics (Eval.* and tools/run eval do).
+"$bin" eval --quick --configurations 1 --out "$dir/out" >"$dir/stdout.txt" 2>"$dir/stderr.txt" || fail "eval exited $?: $(cat "$dir/stderr.txt")"
 for f in report.md results.json; do
   [ -s "$dir/out/$f" ] || fail "no $f"
 done

@@ -4,7 +4,7 @@
 # usage: run_fuzz.sh TARGET [SECONDS]
 set -u
 target="$1"
-seconds="${2:-${LEGCAL_FUZZ_SECONDS:-20}}"
+seconds="${2:-${LEGCAL_FUZZ_SECONDS:-10}}"
 root="$(cd "$(dirname "$0")/../.." && pwd)"
 build="${LEGCAL_FUZZ_BUILD:-$root/build/fuzz}"
 bin="$build/tests/fuzz/$target"

@@ -1,5 +1,6 @@
 // legcal-hub-linux: the hub application on a Linux-based hub, and in the HIL guest. The host link is SocketCAN
-// (--can IFNAME) or the HID function of a USB gadget (--hidg /dev/hidgN); the IMUs are either a replayed recording
+// (--can IFNAME), the HID function of a USB gadget (--hidg /dev/hidgN, or --usb-gadget UDC to create the gadget
+// too), or a uhid device (--uhid); the IMUs are either a replayed recording
 // (--replay, what the HIL guest uses: the raw chip counts of tests/target/make_hub_window.py) or, on a machine
 // without the SPI chips, the sim board's emulators. The local socket of the sim board is accepted too, so the
 // board can be exercised where there is neither a CAN interface nor a gadget.
@@ -16,12 +17,15 @@
 
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
+#include <unistd.h>
 
 #include "legcal/boards/emulated_imus.hpp"
 #include "legcal/boards/host_board.hpp"
 #include "legcal/fw/replay_imu.hpp"
 #include "legcal/hal/linux/gadget_hid_endpoint.hpp"
 #include "legcal/hal/linux/socket_can_port.hpp"
+#include "legcal/hal/linux/uhid_endpoint.hpp"
+#include "legcal/hal/linux/usb_hid_gadget.hpp"
 #include "legcal/io/file.hpp"
 
 namespace {
@@ -131,14 +135,71 @@ class LinuxPort final : public boards::LinkPort {
     return p;
   }
 
+  /// Creates a USB gadget with the hub's ids and HID function (configfs, bound to udc or the first UDC), then
+  /// serves its /dev/hidgN: what a Linux hub with a device-mode USB port does, and what the HIL guest does on
+  /// dummy_hcd. The gadget is removed when the board exits.
+  static std::unique_ptr<LinuxPort> open_usb_gadget(const std::string& udc, const std::string& serial,
+                                                    std::string* error) {
+    hal::linux_port::UsbHidGadgetConfig cfg;
+    cfg.vendor_id = proto::kUsbVendorId;
+    cfg.product_id = proto::kUsbProductId;
+    cfg.serial = serial.c_str();
+    cfg.udc = udc.empty() ? nullptr : udc.c_str();
+    cfg.report_descriptor =
+        legcal::Span<const std::uint8_t>(proto::kHidReportDescriptor.data(), proto::kHidReportDescriptor.size());
+    int err = 0;
+    auto g = hal::linux_port::UsbHidGadget::create(cfg, &err);
+    if (!g) {
+      *error = std::string("cannot create the USB gadget (configfs mounted on /sys/kernel/config, libcomposite and "
+                           "usb_f_hid loaded, a UDC present?): ") +
+               hal::to_string(g.error()) + (err != 0 ? std::string(" (") + std::strerror(err) + ")" : std::string());
+      return nullptr;
+    }
+    const std::string device = (*g)->device_path();
+    const std::string state = (*g)->udc_state_path();
+    // devtmpfs (or udev) makes the node a moment after the bind.
+    for (int i = 0; i < 500 && ::access(device.c_str(), R_OK | W_OK) != 0; ++i) {
+      const timespec ts{0, 10'000'000};
+      (void)::nanosleep(&ts, nullptr);
+    }
+    auto p = open_hidg(device, state, error);
+    if (p) {
+      p->gadget_owner_ = std::move(*g);
+      p->description_ = "USB-HID gadget " + device + " (VID:PID 1209:4c43, created on " + state + ")";
+    }
+    return p;
+  }
+  /// A uhid device with the hub's ids and report descriptor: host programs see a hidraw device (bus USB).
+  static std::unique_ptr<LinuxPort> open_uhid(const std::string& serial, std::string* error) {
+    hal::linux_port::UhidConfig cfg;
+    cfg.name = "legcal hub (uhid)";
+    cfg.uniq = serial.c_str();
+    cfg.vendor_id = proto::kUsbVendorId;
+    cfg.product_id = proto::kUsbProductId;
+    cfg.report_descriptor =
+        legcal::Span<const std::uint8_t>(proto::kHidReportDescriptor.data(), proto::kHidReportDescriptor.size());
+    int err = 0;
+    auto ep = hal::linux_port::UhidEndpoint::create(cfg, "/dev/uhid", &err);
+    if (!ep) {
+      *error = std::string("cannot create the uhid device (uhid module loaded, /dev/uhid writable?): ") +
+               hal::to_string(ep.error()) + (err != 0 ? std::string(" (") + std::strerror(err) + ")" : std::string());
+      return nullptr;
+    }
+    std::unique_ptr<LinuxPort> p(new LinuxPort());
+    p->uhid_ = std::move(*ep);
+    p->hid_link_ = std::make_unique<fw::HidLink>(*p->uhid_);
+    p->description_ = "uhid device (VID:PID 1209:4c43, serial " + serial + ")";
+    return p;
+  }
+
   [[nodiscard]] fw::Link& link() noexcept override {
     return can_link_ ? static_cast<fw::Link&>(*can_link_) : static_cast<fw::Link&>(*hid_link_);
   }
   [[nodiscard]] bool host_connected() const noexcept override {
-    return can_link_ ? can_link_->connected() : gadget_->connected();
+    return can_link_ ? can_link_->connected() : uhid_ ? uhid_->connected() : gadget_->connected();
   }
   [[nodiscard]] bool tx_pending() const noexcept override {
-    return can_link_ ? can_link_->queued_frames() > 0 : queued_->pending();
+    return can_link_ ? can_link_->queued_frames() > 0 : queued_ ? queued_->pending() : false;
   }
   void wait_input(std::uint64_t timeout_us) noexcept override {
     const std::uint64_t us = tx_pending() && timeout_us > kFlushUs ? kFlushUs : timeout_us;
@@ -160,7 +221,9 @@ class LinuxPort final : public boards::LinkPort {
   static constexpr std::uint64_t kFlushUs = 1000;  // a full-speed interrupt endpoint's polling interval
   LinuxPort() = default;
 
+  std::unique_ptr<hal::linux_port::UsbHidGadget> gadget_owner_;  ///< declared first: removed after its endpoint
   std::unique_ptr<hal::linux_port::SocketCanPort> can_;
+  std::unique_ptr<hal::linux_port::UhidEndpoint> uhid_;
   std::unique_ptr<hal::linux_port::GadgetHidEndpoint> gadget_;
   std::unique_ptr<QueuedHidEndpoint> queued_;
   std::unique_ptr<fw::CanLink> can_link_;
@@ -227,6 +290,8 @@ class ReplayImus {
 struct LinuxOptions {
   std::string can_ifname;
   std::string hidg;
+  std::string usb_gadget;  ///< UDC name, or "auto" for the first one
+  bool uhid = false;
   std::string udc_state;
   std::string replay;
 };
@@ -276,6 +341,11 @@ int run(const boards::HubOptions& hub, const boards::EmulatorOptions& emu, const
     port = LinuxPort::open_can(lo.can_ifname, sock.can_fd, node, &error);
   } else if (!lo.hidg.empty()) {
     port = LinuxPort::open_hidg(lo.hidg, lo.udc_state, &error);
+  } else if (!lo.usb_gadget.empty()) {
+    port = LinuxPort::open_usb_gadget(lo.usb_gadget == "auto" ? std::string() : lo.usb_gadget,
+                                      boards::serial_hex(board.serial), &error);
+  } else if (lo.uhid) {
+    port = LinuxPort::open_uhid(boards::serial_hex(board.serial), &error);
   } else {
     boards::LocalSocketPort::Settings s;
     s.can = !sock.can_socket.empty();
@@ -331,12 +401,19 @@ int main(int argc, char** argv) {
   app.add_option("--udc-state", lo.udc_state,
                  "UDC state file for --hidg (e.g. /sys/class/udc/dummy_udc.0/state), so a host detach is seen")
       ->needs(hidg);
+  auto* gadget = app.add_option("--usb-gadget", lo.usb_gadget,
+                                 "Create a USB gadget with the hub's ids and serve its HID function; the value is the "
+                                 "UDC (a name in /sys/class/udc, e.g. dummy_udc.0) or 'auto' for the first one");
+  auto* uhid = app.add_flag("--uhid", lo.uhid,
+                            "Serve a uhid device with the hub's ids (host programs see a USB hidraw device)");
   boards::add_can_options(app, sock);
   boards::add_socket_options(app, sock, false);
   auto* hid_socket = app.get_option("--hid-socket");
   auto* can_socket = app.get_option("--can-socket");
-  can->excludes(hidg)->excludes(hid_socket)->excludes(can_socket);
-  hidg->excludes(hid_socket)->excludes(can_socket);
+  can->excludes(hidg)->excludes(hid_socket)->excludes(can_socket)->excludes(gadget)->excludes(uhid);
+  hidg->excludes(hid_socket)->excludes(can_socket)->excludes(gadget)->excludes(uhid);
+  gadget->excludes(hid_socket)->excludes(can_socket)->excludes(uhid);
+  uhid->excludes(hid_socket)->excludes(can_socket);
   app.add_option("--replay", lo.replay,
                  "Replay this hub window (tests/target/make_hub_window.py format) as the IMUs; default: emulated "
                  "ICM-20948s on a simulated wearer")
@@ -345,8 +422,10 @@ int main(int argc, char** argv) {
   boards::add_emulator_options(app, emu);
   try {
     app.parse(argc, argv);
-    if (lo.can_ifname.empty() && lo.hidg.empty() && sock.hid_socket.empty() && sock.can_socket.empty()) {
-      throw CLI::RequiredError("a host link: --can IFNAME, --hidg DEVICE, --hid-socket PATH or --can-socket PATH");
+    if (lo.can_ifname.empty() && lo.hidg.empty() && lo.usb_gadget.empty() && !lo.uhid && sock.hid_socket.empty() &&
+        sock.can_socket.empty()) {
+      throw CLI::RequiredError(
+          "a host link: --can IFNAME, --hidg DEVICE, --usb-gadget UDC, --uhid, --hid-socket PATH or --can-socket PATH");
     }
   } catch (const CLI::ParseError& e) {
     return app.exit(e);

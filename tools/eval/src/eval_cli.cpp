@@ -19,6 +19,7 @@ namespace {
 struct EvalArgs {
   bool quick = false;
   int configurations = 100;
+  bool configurations_given = false;
   std::uint64_t seed = 1;
   unsigned threads = 0;
   bool no_plots = false;
@@ -66,6 +67,9 @@ int run_eval(const EvalArgs& a) {
   o.configurations = a.configurations;
   if (a.quick) {
     o = quick_options(o);
+    if (a.configurations_given) {
+      o.configurations = a.configurations;  // --quick sets the subset; an explicit count still wins
+    }
   }
   o.seed = a.seed;
   o.threads = a.threads;
@@ -110,16 +114,22 @@ void add_eval_command(CLI::App& app) {
       "eval",
       "Reproduce the paper's simulation experiments (Table 1, Figs. 4-6) for the paper's pipeline and legcal's; "
       "write report.md, results.json and PNG box plots");
-  cmd->add_flag("--quick", args->quick, "Small subset (4 configurations per type, 40 s windows): for tests");
-  cmd->add_option("--configurations", args->configurations, "IMU-to-body configurations per motion type (Fig. 5)")
-      ->check(CLI::Range(1, 10000))
-      ->capture_default_str();
+  cmd->add_flag("--quick", args->quick,
+                "Small subset (4 configurations per type unless --configurations says otherwise, 40 s windows): for "
+                "tests");
+  CLI::Option* conf =
+      cmd->add_option("--configurations", args->configurations, "IMU-to-body configurations per motion type (Fig. 5)")
+          ->check(CLI::Range(1, 10000))
+          ->capture_default_str();
   cmd->add_option("--seed", args->seed, "Base seed of every simulated configuration")->capture_default_str();
   cmd->add_option("--threads", args->threads, "Worker threads (0 = one per core)")->capture_default_str();
   cmd->add_flag("--no-plots", args->no_plots, "Skip the gnuplot figures");
   cmd->add_flag("--check", args->check, "Exit with status 3 when an acceptance target fails");
   cmd->add_option("--out", args->out, "Output directory (created if missing)")->required();
-  cmd->callback([args]() { std::exit(run_eval(*args)); });
+  cmd->callback([args, conf]() {
+    args->configurations_given = conf->count() > 0;
+    std::exit(run_eval(*args));
+  });
 }
 
 }  // namespace legcal::eval

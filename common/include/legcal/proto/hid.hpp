@@ -35,6 +35,11 @@ inline constexpr std::size_t kHidReportSize = 64;      ///< including the report
 inline constexpr std::size_t kHidDataPerReport = kHidReportSize - 2;
 
 /// The report descriptor the firmware returns for GET_DESCRIPTOR(Report). Items per HID 1.11 section 6.2.2.
+/// The hub's USB ids (pid.codes VID, "LC" PID): the gadget and uhid ports present them, legcald and the udev rule
+/// (host/daemon/dist) look for them.
+inline constexpr std::uint16_t kUsbVendorId = 0x1209;
+inline constexpr std::uint16_t kUsbProductId = 0x4C43;
+
 inline constexpr std::array<std::uint8_t, 34> kHidReportDescriptor = {
     0x06, 0x00, 0xFF,  // Usage Page (Vendor Defined 0xFF00)
     0x09, 0x01,        // Usage (0x01): legcal hub

@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "legcal/link/links.hpp"
+#include "legcal/proto/hid.hpp"
 #include "legcal/session/session.hpp"
 #include "legcal/util/expected.hpp"
 
@@ -20,8 +21,8 @@ struct DaemonConfig {
                           ///< ~/.local/state/legcal
   std::string sim_dir;    ///< default: $XDG_RUNTIME_DIR/legcal/sim, else /run/legcal/sim; "off" disables
   bool usb = true;
-  std::uint16_t usb_vid = 0x1209;  ///< pid.codes; the hub's USB ids (host/daemon/README.md)
-  std::uint16_t usb_pid = 0x4C43;
+  std::uint16_t usb_vid = proto::kUsbVendorId;  ///< the hub's USB ids (host/daemon/README.md)
+  std::uint16_t usb_pid = proto::kUsbProductId;
   link::HidBackend hid_backend = link::HidBackend::kHidraw;
   std::vector<std::string> can_interfaces;
   bool can_fd = true;
