@@ -138,11 +138,12 @@ void write_xio(const std::string& dir, const std::string& name, double t0_s, dou
                double gyr_dps) {
   fs::create_directories(dir + "/" + name);
   std::ofstream f(dir + "/" + name + "/Inertial.csv");
+  f.precision(12);
   f << "Timestamp (us),Gyroscope X (deg/s),Gyroscope Y (deg/s),Gyroscope Z (deg/s),Accelerometer X (g),"
        "Accelerometer Y (g),Accelerometer Z (g)\n";
   for (std::size_t i = 0; i < n; ++i) {
-    const double t = t0_s + static_cast<double>(i) / rate_hz;
-    // gyro x ramps at 10 deg/s per second, so interpolation is exact on it
+    // whole microseconds, as x-io writes them; gyro x ramps at 10 deg/s per second, so interpolation is exact on it
+    const double t = static_cast<double>(std::llround((t0_s + static_cast<double>(i) / rate_hz) * 1e6)) * 1e-6;
     f << static_cast<long long>(std::llround(t * 1e6)) << "," << 10.0 * t << "," << gyr_dps << ",0,0,0,1\n";
   }
 }
