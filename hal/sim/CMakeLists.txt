@@ -5,6 +5,7 @@ add_library(legcal_hal_sim STATIC
   src/icm20948_emulator.cpp
   src/spi_register_bridge.cpp
   src/socket_ports.cpp
+  src/fault_ports.cpp
 )
 add_library(legcal::hal_sim ALIAS legcal_hal_sim)
 target_include_directories(legcal_hal_sim PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)

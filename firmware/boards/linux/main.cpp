@@ -89,12 +89,18 @@ class QueuedHidEndpoint final : public hal::HidEndpoint {
   std::size_t count_ = 0;
 };
 
+/// What --fault puts under the link, and the clock its schedule runs on.
+struct Faults {
+  hal::sim::FaultConfig config;
+  const hal::Clock& clock;
+};
+
 /// SocketCAN or the USB gadget. Neither exposes its descriptor, so waiting is sleeping: to the next sample
 /// instant, or 1 ms while the link still holds frames for the port.
 class LinuxPort final : public boards::LinkPort {
  public:
   static std::unique_ptr<LinuxPort> open_can(const std::string& ifname, bool fd, std::uint8_t node_id,
-                                             std::string* error) {
+                                             const Faults& faults, std::string* error) {
     int err = 0;
     auto port = hal::linux_port::SocketCanPort::open(ifname.c_str(), &err);
     if (!port) {
@@ -108,13 +114,19 @@ class LinuxPort final : public boards::LinkPort {
     }
     std::unique_ptr<LinuxPort> p(new LinuxPort());
     p->can_ = std::move(*port);
+    hal::CanPort* top = p->can_.get();
+    if (faults.config.port_faults()) {
+      p->faulty_can_ = std::make_unique<hal::sim::FaultyCanPort>(*p->can_, faults.config, faults.clock);
+      p->faults_ = &p->faulty_can_->engine();
+      top = p->faulty_can_.get();
+    }
     p->can_link_ =
-        std::make_unique<fw::CanLink>(*p->can_, node_id, fd ? proto::CanFormat::kFd : proto::CanFormat::kClassic);
+        std::make_unique<fw::CanLink>(*top, node_id, fd ? proto::CanFormat::kFd : proto::CanFormat::kClassic);
     p->description_ = std::string(fd ? "CAN FD" : "classic CAN") + " node " + std::to_string(node_id) + " on " + ifname;
     return p;
   }
   static std::unique_ptr<LinuxPort> open_hidg(const std::string& device, const std::string& udc_state,
-                                              std::string* error) {
+                                              const Faults& faults, std::string* error) {
     int err = 0;
     auto ep =
         hal::linux_port::GadgetHidEndpoint::open(device.c_str(), udc_state.empty() ? nullptr : udc_state.c_str(), &err);
@@ -125,7 +137,14 @@ class LinuxPort final : public boards::LinkPort {
     }
     std::unique_ptr<LinuxPort> p(new LinuxPort());
     p->gadget_ = std::move(*ep);
-    p->queued_ = std::make_unique<QueuedHidEndpoint>(*p->gadget_);
+    hal::HidEndpoint* bottom = p->gadget_.get();
+    if (faults.config.port_faults()) {
+      // Under the IN FIFO: a slow host leaves reports in the FIFO, as a host polling the endpoint slowly does.
+      p->faulty_hid_ = std::make_unique<hal::sim::FaultyHidEndpoint>(*p->gadget_, faults.config, faults.clock);
+      p->faults_ = &p->faulty_hid_->engine();
+      bottom = p->faulty_hid_.get();
+    }
+    p->queued_ = std::make_unique<QueuedHidEndpoint>(*bottom);
     p->hid_link_ = std::make_unique<fw::HidLink>(*p->queued_);
     p->description_ = "USB-HID gadget " + device;
     return p;
@@ -154,7 +173,23 @@ class LinuxPort final : public boards::LinkPort {
     }
     return !tx_pending();
   }
-  [[nodiscard]] std::string describe() const override { return description_; }
+  [[nodiscard]] std::string describe() const override {
+    return faults_ != nullptr ? description_ + " (faults: " + hal::sim::describe(faults_->config()) + ")"
+                              : description_;
+  }
+  [[nodiscard]] bool fault_holds_time() const noexcept override {
+    if (faults_ == nullptr) {
+      return false;
+    }
+    const std::uint64_t now = faults_->now_us();
+    const hal::sim::FaultConfig& c = faults_->config();
+    // After a bus-off the link says disconnected until a frame goes out, and in virtual time only a sample sends one.
+    return c.disconnect.contains(now) || c.bus_off.contains(now) || faults_->throttled() ||
+           (can_link_ && !can_link_->connected());
+  }
+  [[nodiscard]] const hal::sim::FaultCounters* fault_counters() const noexcept override {
+    return faults_ != nullptr ? &faults_->counters() : nullptr;
+  }
 
  private:
   static constexpr std::uint64_t kFlushUs = 1000;  // a full-speed interrupt endpoint's polling interval
@@ -163,6 +198,9 @@ class LinuxPort final : public boards::LinkPort {
   std::unique_ptr<hal::linux_port::SocketCanPort> can_;
   std::unique_ptr<hal::linux_port::GadgetHidEndpoint> gadget_;
   std::unique_ptr<QueuedHidEndpoint> queued_;
+  std::unique_ptr<hal::sim::FaultyCanPort> faulty_can_;
+  std::unique_ptr<hal::sim::FaultyHidEndpoint> faulty_hid_;
+  hal::sim::FaultEngine* faults_ = nullptr;
   std::unique_ptr<fw::CanLink> can_link_;
   std::unique_ptr<fw::HidLink> hid_link_;
   std::string description_;
@@ -232,7 +270,7 @@ struct LinuxOptions {
 };
 
 int run(const boards::HubOptions& hub, const boards::EmulatorOptions& emu, const boards::SocketOptions& sock,
-        const LinuxOptions& lo) {
+        const LinuxOptions& lo, const hal::sim::FaultConfig& fault_config) {
   fw::BoardInfo board;
   board.serial = hub.serial != 0 ? hub.serial : boards::serial_from_seed(emu.seed);
   board.hw_version = kHwVersion;
@@ -272,16 +310,19 @@ int run(const boards::HubOptions& hub, const boards::EmulatorOptions& emu, const
 
   std::unique_ptr<boards::LinkPort> port;
   const auto node = static_cast<std::uint8_t>(sock.node_id);
+  const Faults faults{fault_config, clock};
   if (!lo.can_ifname.empty()) {
-    port = LinuxPort::open_can(lo.can_ifname, sock.can_fd, node, &error);
+    port = LinuxPort::open_can(lo.can_ifname, sock.can_fd, node, faults, &error);
   } else if (!lo.hidg.empty()) {
-    port = LinuxPort::open_hidg(lo.hidg, lo.udc_state, &error);
+    port = LinuxPort::open_hidg(lo.hidg, lo.udc_state, faults, &error);
   } else {
     boards::LocalSocketPort::Settings s;
     s.can = !sock.can_socket.empty();
     s.path = s.can ? sock.can_socket : sock.hid_socket;
     s.can_fd = sock.can_fd;
     s.node_id = node;
+    s.faults = fault_config;
+    s.clock = &clock;
     port = boards::LocalSocketPort::open(s, &error);
   }
   if (!port) {
@@ -313,6 +354,7 @@ int run(const boards::HubOptions& hub, const boards::EmulatorOptions& emu, const
   rs.description = imu_text + ", " + nv->describe();
   rs.duration_s = hub.duration_s;
   rs.print_stats = hub.stats;
+  rs.stall = fault_config.stall;
   return runner.run(rs);
 }
 
@@ -343,16 +385,24 @@ int main(int argc, char** argv) {
       ->check(CLI::ExistingFile);
   boards::add_hub_options(app, hub);
   boards::add_emulator_options(app, emu);
+  boards::FaultOptions fault_options;
+  boards::add_fault_options(app, fault_options);
+  hal::sim::FaultConfig faults;
   try {
     app.parse(argc, argv);
     if (lo.can_ifname.empty() && lo.hidg.empty() && sock.hid_socket.empty() && sock.can_socket.empty()) {
       throw CLI::RequiredError("a host link: --can IFNAME, --hidg DEVICE, --hid-socket PATH or --can-socket PATH");
     }
+    std::string error;
+    const bool can_link = !lo.can_ifname.empty() || !sock.can_socket.empty();
+    if (!boards::fault_config(fault_options, can_link, &faults, &error)) {
+      throw CLI::ValidationError("--fault", error);
+    }
   } catch (const CLI::ParseError& e) {
     return app.exit(e);
   }
   try {
-    return run(hub, emu, sock, lo);
+    return run(hub, emu, sock, lo, faults);
   } catch (const std::exception& e) {
     std::fprintf(stderr, "%s: %s\n", kName, e.what());
     return 2;

@@ -17,7 +17,7 @@ constexpr const char* kName = "legcal-hub-sim";
 constexpr std::uint16_t kHwVersion = 0x0001;  // 0.1: the simulated board
 
 int run(const legcal::boards::HubOptions& hub, const legcal::boards::EmulatorOptions& emu,
-        const legcal::boards::SocketOptions& sock) {
+        const legcal::boards::SocketOptions& sock, const legcal::hal::sim::FaultConfig& faults) {
   using namespace legcal::boards;
   legcal::fw::BoardInfo board;
   board.serial = hub.serial != 0 ? hub.serial : serial_from_seed(emu.seed);
@@ -45,6 +45,8 @@ int run(const legcal::boards::HubOptions& hub, const legcal::boards::EmulatorOpt
                                       : default_socket_path(board.serial, false);
   s.can_fd = sock.can_fd;
   s.node_id = static_cast<std::uint8_t>(sock.node_id);
+  s.faults = faults;
+  s.clock = &clock;
   const auto port = LocalSocketPort::open(s, &error);
   if (!port) {
     std::fprintf(stderr, "%s: %s\n", kName, error.c_str());
@@ -60,6 +62,7 @@ int run(const legcal::boards::HubOptions& hub, const legcal::boards::EmulatorOpt
   rs.description = imus.describe() + ", " + nv->describe();
   rs.duration_s = hub.duration_s;
   rs.print_stats = hub.stats;
+  rs.stall = faults.stall;
   return runner.run(rs);
 }
 
@@ -75,13 +78,20 @@ int main(int argc, char** argv) {
   legcal::boards::add_socket_options(app, sock);
   legcal::boards::add_hub_options(app, hub);
   legcal::boards::add_emulator_options(app, emu);
+  legcal::boards::FaultOptions fault_options;
+  legcal::boards::add_fault_options(app, fault_options);
+  legcal::hal::sim::FaultConfig faults;
   try {
     app.parse(argc, argv);
+    std::string error;
+    if (!legcal::boards::fault_config(fault_options, !sock.can_socket.empty(), &faults, &error)) {
+      throw CLI::ValidationError("--fault", error);
+    }
   } catch (const CLI::ParseError& e) {
     return app.exit(e);
   }
   try {
-    return run(hub, emu, sock);
+    return run(hub, emu, sock, faults);
   } catch (const std::exception& e) {
     std::fprintf(stderr, "%s: %s\n", kName, e.what());
     return 2;

@@ -11,10 +11,15 @@
 namespace legcal::hal::sim {
 
 SeqpacketServer::~SeqpacketServer() {
+  unlisten();
+}
+
+void SeqpacketServer::unlisten() noexcept {
   drop_peer();
   if (listen_fd_ >= 0) {
     ::close(listen_fd_);
     ::unlink(path_.c_str());
+    listen_fd_ = -1;
   }
 }
 

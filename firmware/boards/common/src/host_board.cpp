@@ -1,5 +1,6 @@
 #include "legcal/boards/host_board.hpp"
 
+#include <algorithm>
 #include <atomic>
 #include <cerrno>
 #include <csignal>
@@ -172,6 +173,19 @@ std::unique_ptr<LocalSocketPort> LocalSocketPort::open(const Settings& settings,
   } else {
     p->hid_ = std::make_unique<hal::sim::SocketHidEndpoint>(p->server_);
   }
+  if (settings.faults.port_faults()) {
+    if (settings.clock == nullptr) {
+      *error = "fault injection needs the hub's clock";
+      return nullptr;
+    }
+    if (settings.can) {
+      p->faulty_can_ = std::make_unique<hal::sim::FaultyCanPort>(*p->can_, settings.faults, *settings.clock);
+      p->faults_ = &p->faulty_can_->engine();
+    } else {
+      p->faulty_hid_ = std::make_unique<hal::sim::FaultyHidEndpoint>(*p->hid_, settings.faults, *settings.clock);
+      p->faults_ = &p->faulty_hid_->engine();
+    }
+  }
   p->make_link();
   p->link_ = std::make_unique<ReplugLink>(*p);
   return p;
@@ -179,10 +193,12 @@ std::unique_ptr<LocalSocketPort> LocalSocketPort::open(const Settings& settings,
 
 void LocalSocketPort::make_link() noexcept {
   if (settings_.can) {
-    can_link_ = std::make_unique<fw::CanLink>(*can_, settings_.node_id,
+    hal::CanPort& port = faulty_can_ ? static_cast<hal::CanPort&>(*faulty_can_) : *can_;
+    can_link_ = std::make_unique<fw::CanLink>(port, settings_.node_id,
                                               settings_.can_fd ? proto::CanFormat::kFd : proto::CanFormat::kClassic);
   } else {
-    hid_link_ = std::make_unique<fw::HidLink>(*hid_);
+    hal::HidEndpoint& ep = faulty_hid_ ? static_cast<hal::HidEndpoint&>(*faulty_hid_) : *hid_;
+    hid_link_ = std::make_unique<fw::HidLink>(ep);
   }
 }
 
@@ -195,6 +211,16 @@ fw::Link& LocalSocketPort::link() noexcept {
 }
 
 void LocalSocketPort::accept() noexcept {
+  if (faults_ != nullptr) {
+    // An injected disconnect is an unplug: the host's connection closes and the socket file goes, as a hidraw node
+    // does; after it the board listens again and the host's next connection is a replug.
+    const bool unplugged = faults_->unplugged();
+    if (unplugged && server_.listening()) {
+      server_.unlisten();
+    } else if (!unplugged && !server_.listening()) {
+      (void)server_.listen(settings_.path);  // on failure, tried again on the next poll
+    }
+  }
   server_.poll_accept();
   if (server_.connections() == connections_seen_) {
     return;
@@ -237,11 +263,26 @@ bool LocalSocketPort::wait_writable(std::uint64_t timeout_us) noexcept {
 }
 
 std::string LocalSocketPort::describe() const {
+  const std::string faults =
+      faults_ != nullptr ? " (faults: " + hal::sim::describe(settings_.faults) + ")" : std::string();
   if (settings_.can) {
     return std::string(settings_.can_fd ? "CAN FD" : "classic CAN") + " node " + std::to_string(settings_.node_id) +
-           " on local socket " + settings_.path;
+           " on local socket " + settings_.path + faults;
   }
-  return "HID on local socket " + settings_.path;
+  return "HID on local socket " + settings_.path + faults;
+}
+
+bool LocalSocketPort::fault_holds_time() const noexcept {
+  if (faults_ == nullptr) {
+    return false;
+  }
+  const std::uint64_t now = faults_->now_us();
+  const hal::sim::FaultConfig& c = faults_->config();
+  return c.disconnect.contains(now) || c.bus_off.contains(now) || (server_.connected() && faults_->throttled());
+}
+
+const hal::sim::FaultCounters* LocalSocketPort::fault_counters() const noexcept {
+  return faults_ != nullptr ? &faults_->counters() : nullptr;
 }
 
 // ---- NV ----------------------------------------------------------------------------------------------------------
@@ -342,6 +383,40 @@ void add_socket_options(CLI::App& app, SocketOptions& o, bool sim_board) {
   }
 }
 
+// ---- faults ----------------------------------------------------------------------------------------------------
+
+void add_fault_options(CLI::App& app, FaultOptions& o) {
+  app.add_option("--fault", o.specs,
+                 "Inject faults on the host link (repeatable; comma-separated KIND=VALUE): drop=P, corrupt=P, dup=P, "
+                 "reorder=P (probability per report/frame sent to the host), stall=T:D, disconnect=T:D, bus-off=T:D "
+                 "(CAN only; at hub time T s for D s), slow-host=N (the host takes N reports/frames per second). "
+                 "See firmware/README.md")
+      ->check(CLI::Validator(
+          [](std::string& spec) {
+            hal::sim::FaultConfig scratch;
+            std::string error;
+            return hal::sim::parse_fault_spec(spec, &scratch, &error) ? std::string() : error;
+          },
+          "SPEC"));
+  app.add_option("--fault-seed", o.seed, "Seed of the fault draws (the same seed gives the same faults)")
+      ->capture_default_str();
+}
+
+bool fault_config(const FaultOptions& o, bool can, hal::sim::FaultConfig* config, std::string* error) {
+  *config = hal::sim::FaultConfig{};
+  for (const std::string& spec : o.specs) {
+    if (!hal::sim::parse_fault_spec(spec, config, error)) {
+      return false;
+    }
+  }
+  if (config->bus_off.scheduled() && !can) {
+    *error = "'bus-off' applies to a CAN link only (this hub serves USB-HID)";
+    return false;
+  }
+  config->seed = o.seed;
+  return true;
+}
+
 // ---- runner ----------------------------------------------------------------------------------------------------
 
 HubRunner::HubRunner(HostClock& clock, const std::array<fw::Imu*, kImuCount>& imus, LinkPort& port, hal::NvStorage& nv,
@@ -393,12 +468,30 @@ int HubRunner::run(const RunSettings& settings) {
   const std::uint64_t end_us =
       settings.duration_s > 0.0 ? static_cast<std::uint64_t>(settings.duration_s * 1e6 + 0.5) : UINT64_MAX;
   bool was_connected = false;
+  bool stalled = false;
   constexpr std::uint64_t kIdleWaitUs = 100000;
   while (!stop_requested()) {
     hub_->tick();
     const std::uint64_t now = clock_.now_us();
     if (hooks_.on_time) {
       hooks_.on_time(now);
+    }
+    if (settings.stall.scheduled() && !stalled && now >= settings.stall.start_us && now < end_us) {
+      // --fault stall: the main loop blocks (a hung flash erase, an interrupt storm). Nothing is sampled, sent or
+      // answered meanwhile; the next tick finds the sample instants it missed and reports them as an overrun.
+      stalled = true;
+      ++stalls_;
+      const std::uint64_t until = settings.stall.end_us();
+      std::fprintf(stderr, "%s: fault: main loop stalled at hub time %.3f s until %.3f s\n", name,
+                   static_cast<double>(now) * 1e-6, static_cast<double>(until) * 1e-6);
+      if (virtual_time) {
+        clock_.advance_to(until);
+      } else {
+        for (std::uint64_t t = clock_.now_us(); t < until && !stop_requested(); t = clock_.now_us()) {
+          std::this_thread::sleep_for(std::chrono::microseconds(std::min<std::uint64_t>(until - t, kIdleWaitUs)));
+        }
+      }
+      continue;
     }
     const bool connected = port_.host_connected();
     if (connected != was_connected) {
@@ -419,6 +512,10 @@ int HubRunner::run(const RunSettings& settings) {
       }
       if (now >= end_us) {
         break;
+      }
+      if (port_.fault_holds_time()) {
+        clock_.advance_to(hub_->next_sample_us());  // an unplugged or throttled link does not stop the hub's clock
+        continue;
       }
       if (!connected) {
         port_.wait_input(kIdleWaitUs);  // hub time stands still until a host is there
@@ -463,6 +560,11 @@ void HubRunner::print_stats(const RunSettings& settings) const {
   const fw::LinkStats& l = port_.link().stats();
   std::fprintf(stderr, "%s: link: packets_sent %u packets_dropped %u packets_received %u rx_errors %u port_errors %u\n",
                name, l.packets_sent, l.packets_dropped, l.packets_received, l.rx_errors, l.port_errors);
+  if (port_.fault_counters() != nullptr || settings.stall.scheduled()) {
+    hal::sim::FaultCounters c = port_.fault_counters() != nullptr ? *port_.fault_counters() : hal::sim::FaultCounters{};
+    c.stalls = stalls_;
+    std::fprintf(stderr, "%s: faults: %s\n", name, hal::sim::format_counters(c).c_str());
+  }
   if (hooks_.print_stats) {
     hooks_.print_stats();
   }

@@ -12,6 +12,7 @@
 #include <functional>
 #include <memory>
 #include <string>
+#include <vector>
 
 #include <CLI/CLI.hpp>
 
@@ -20,6 +21,7 @@
 #include "legcal/fw/link.hpp"
 #include "legcal/hal/clock.hpp"
 #include "legcal/hal/nv_storage.hpp"
+#include "legcal/hal/sim/fault_ports.hpp"
 #include "legcal/hal/sim/flash_emulator.hpp"
 #include "legcal/hal/sim/socket_ports.hpp"
 
@@ -83,6 +85,11 @@ class LinkPort {
   /// Waits up to timeout_us until the port can take at least a SampleFrame's worth of output; true if it can.
   [[nodiscard]] virtual bool wait_writable(std::uint64_t timeout_us) noexcept = 0;
   [[nodiscard]] virtual std::string describe() const = 0;
+  /// True while an injected fault (--fault disconnect, bus-off, slow-host) is what holds the link: in virtual time
+  /// the clock then runs on, as it would in real time, instead of waiting for a host that cannot come or read.
+  [[nodiscard]] virtual bool fault_holds_time() const noexcept { return false; }
+  /// The injected-fault counters of the port's decorator, nullptr without --fault.
+  [[nodiscard]] virtual const hal::sim::FaultCounters* fault_counters() const noexcept { return nullptr; }
 };
 
 /// The sim transport: an AF_UNIX SOCK_SEQPACKET socket (hal/sim/socket_ports.hpp), HID or CAN flavour. A new host
@@ -96,6 +103,8 @@ class LocalSocketPort final : public LinkPort {
     bool can = false;
     bool can_fd = false;
     std::uint8_t node_id = 1;
+    hal::sim::FaultConfig faults{};      ///< port faults go under the link (hal/sim/fault_ports.hpp)
+    const hal::Clock* clock = nullptr;  ///< the hub's clock: needed when faults.port_faults()
   };
   /// Creates the socket's directory when missing and listens. Returns nullptr with *error set on failure.
   [[nodiscard]] static std::unique_ptr<LocalSocketPort> open(const Settings& settings, std::string* error);
@@ -107,6 +116,8 @@ class LocalSocketPort final : public LinkPort {
   void wait_input(std::uint64_t timeout_us) noexcept override;
   [[nodiscard]] bool wait_writable(std::uint64_t timeout_us) noexcept override;
   [[nodiscard]] std::string describe() const override;
+  [[nodiscard]] bool fault_holds_time() const noexcept override;
+  [[nodiscard]] const hal::sim::FaultCounters* fault_counters() const noexcept override;
 
  private:
   class ReplugLink;
@@ -120,6 +131,9 @@ class LocalSocketPort final : public LinkPort {
   hal::sim::SeqpacketServer server_;
   std::unique_ptr<hal::sim::SocketHidEndpoint> hid_;
   std::unique_ptr<hal::sim::SocketCanPort> can_;
+  std::unique_ptr<hal::sim::FaultyHidEndpoint> faulty_hid_;
+  std::unique_ptr<hal::sim::FaultyCanPort> faulty_can_;
+  hal::sim::FaultEngine* faults_ = nullptr;  ///< the decorator's engine, nullptr without port faults
   std::unique_ptr<fw::HidLink> hid_link_;
   std::unique_ptr<fw::CanLink> can_link_;
   std::unique_ptr<ReplugLink> link_;
@@ -177,6 +191,18 @@ struct SocketOptions {
 void add_socket_options(CLI::App& app, SocketOptions& o, bool sim_board = true);
 void add_can_options(CLI::App& app, SocketOptions& o);
 
+// ---- fault injection ---------------------------------------------------------------------------------------------
+
+struct FaultOptions {
+  std::vector<std::string> specs;  ///< each a comma-separated list (hal/sim/fault_ports.hpp)
+  std::uint64_t seed = 1;
+};
+/// --fault SPEC (repeatable), --fault-seed N. Each SPEC is checked as it is parsed.
+void add_fault_options(CLI::App& app, FaultOptions& o);
+/// All --fault specs together; false with *error naming the bad item (a kind given twice is one). can: whether the
+/// board's transport is CAN (bus-off applies to CAN only).
+[[nodiscard]] bool fault_config(const FaultOptions& o, bool can, hal::sim::FaultConfig* config, std::string* error);
+
 // ---- the main loop ----------------------------------------------------------------------------------------------
 
 /// SIGINT/SIGTERM end the loop (installed by HubRunner::run).
@@ -187,6 +213,7 @@ struct RunSettings {
   std::string description;  ///< what the start line adds (motion, noise, replay file...)
   double duration_s = 0.0;  ///< hub time; 0: until a signal
   bool print_stats = false;
+  hal::sim::FaultWindow stall{};  ///< --fault stall=T:D: the loop blocks for D s at hub time T (once)
 };
 
 /// Owns the application objects (Recalibrator, LeverArmNv, Hub) and runs the main loop:
@@ -226,6 +253,7 @@ class HubRunner {
   std::unique_ptr<fw::Recalibrator> recal_;
   std::unique_ptr<fw::Hub> hub_;
   std::uint32_t resets_ = 0;
+  std::uint32_t stalls_ = 0;
 };
 
 }  // namespace legcal::boards

@@ -35,6 +35,10 @@ class SeqpacketServer {
   /// Returns the datagram's size, 0 when none is waiting.
   [[nodiscard]] Result<std::size_t> receive(std::uint8_t* out, std::size_t capacity) noexcept;
   void drop_peer() noexcept;
+  /// Unplugs: drops the peer, closes the listening socket and removes its file, so a host sees the device gone
+  /// (connect fails with ENOENT) until listen(path()) again.
+  void unlisten() noexcept;
+  [[nodiscard]] bool listening() const noexcept { return listen_fd_ >= 0; }
   [[nodiscard]] const std::string& path() const noexcept { return path_; }
   [[nodiscard]] int listen_fd() const noexcept { return listen_fd_; }
   [[nodiscard]] int peer_fd() const noexcept { return peer_; }
