@@ -232,6 +232,23 @@ class Host {
     return n;
   }
 
+  /// What the host's decoder saw go wrong: HID reports refused, frames whose CRC failed, CAN segments lost or
+  /// malformed.
+  [[nodiscard]] std::uint32_t damage_seen() const {
+    const auto& can = reassembler_.stats();
+    return decoder_.hid_stats().bad_reports + decoder_.stream_stats().bad_crc + can.malformed + can.lost_segments +
+           can.orphans + can.duplicate_segments + can.aborted;
+  }
+  /// SampleFrames missing between the ones received (sample_seq gaps).
+  [[nodiscard]] std::uint32_t samples_missing() const {
+    std::uint32_t n = 0;
+    const auto f = frames();
+    for (std::size_t i = 1; i < f.size(); ++i) {
+      n += f[i].sample_seq > f[i - 1].sample_seq + 1 ? f[i].sample_seq - f[i - 1].sample_seq - 1 : 0U;
+    }
+    return n;
+  }
+
   std::vector<Received> got;
   std::uint32_t decode_errors = 0;
 
@@ -656,6 +673,156 @@ TEST(LinuxBoard, ReplayedWindowStreamsTheRecordedSamples) {
 TEST(LinuxBoard, MissingCanInterfaceIsAnErrorNotAHang) {
   BoardProcess board(LEGCAL_HUB_LINUX_EXE, {"--can", "legcalnone0", "--time", "virtual"});
   EXPECT_EQ(board.wait(), 2);
+}
+
+/// StartStream, Ack, frames flowing (no faults on the answer in these tests: only schedules).
+void expect_stream_started(Host& host) {
+  const std::uint8_t s = host.send(proto::StartStream{});
+  ASSERT_TRUE(host.read_until(ack_of(MsgId::kStartStream, s)));
+}
+
+// ---- injected faults (--fault) ----------------------------------------------------------------------------------
+
+/// Sends GetDeviceInfo until its Ack comes (the faults may take a command or its answer); true when one did.
+bool answers_get_device_info(Host& host) {
+  for (int attempt = 0; attempt < 20; ++attempt) {
+    const std::size_t mark = host.got.size();
+    const std::uint8_t g = host.send(proto::GetDeviceInfo{});
+    if (host.read_until(ack_of(MsgId::kGetDeviceInfo, g), 10.0) && host.find(MsgId::kDeviceInfo, mark) != nullptr) {
+      return true;
+    }
+  }
+  return false;
+}
+
+/// StartStream until acked (or, under faults, until frames flow: the Ack itself may be what was damaged).
+void start_stream(Host& host) {
+  for (int attempt = 0; attempt < 20; ++attempt) {
+    const std::uint8_t s = host.send(proto::StartStream{});
+    if (host.read_until(ack_of(MsgId::kStartStream, s), 10.0) || host.frame_count() > 0) {
+      return;
+    }
+  }
+  ADD_FAILURE() << "the stream never started";
+}
+
+TEST_F(SimBoard, ReportFaultsAreSeenByTheHostAndTheHubKeepsStreamingAndAnswering) {
+  const std::string sock = path("faults.hid.sock");
+  auto board = start({"--hid-socket", sock, "--fault", "drop=0.02,corrupt=0.02", "--fault", "dup=0.02,reorder=0.02",
+                      "--fault-seed", "5"});
+  Host host;
+  ASSERT_TRUE(host.connect(sock));
+  start_stream(host);
+  ASSERT_TRUE(host.read_until([&](const Received&) { return host.frame_count() >= 1000; }));
+  EXPECT_GT(host.damage_seen(), 0U) << "no CRC error or refused report: were the faults injected?";
+  EXPECT_GT(host.samples_missing(), 0U) << "no SampleFrame lost";
+  const auto frames = host.frames();
+  for (std::size_t i = 1; i < frames.size(); ++i) {
+    // What gets through is whole: no frame that passed the CRC carries a wrong time for its sequence number.
+    ASSERT_GT(frames[i].sample_seq, frames[i - 1].sample_seq) << "frame " << i;
+    EXPECT_EQ(frames[i].timestamp_us - frames[i - 1].timestamp_us,
+              10'000ULL * (frames[i].sample_seq - frames[i - 1].sample_seq));
+  }
+  EXPECT_TRUE(answers_get_device_info(host));
+  const std::size_t have = host.frame_count();
+  ASSERT_TRUE(host.read_until([&](const Received&) { return host.frame_count() >= have + 100; }));
+  EXPECT_EQ(board->stop(), 0);
+}
+
+TEST_F(SimBoard, StalledLoopShowsAsAnOverrunGapAndTheStreamGoesOn) {
+  const std::string sock = path("stall.hid.sock");
+  auto board = start({"--hid-socket", sock, "--fault", "stall=1:0.5"});
+  Host host;
+  ASSERT_TRUE(host.connect(sock));
+  expect_stream_started(host);
+  ASSERT_TRUE(host.read_until([&](const Received&) { return host.frame_count() >= 200; }));
+  const auto frames = host.frames();
+  int gaps = 0;
+  for (std::size_t i = 1; i < frames.size(); ++i) {
+    if (frames[i].sample_seq != frames[i - 1].sample_seq + 1) {
+      ++gaps;
+      // The first tick at or after 1.0 s sampled, then the loop blocked until 1.5 s; the next tick takes the last
+      // instant before 1.5 s (kept on the grid) and counts the ones in between as missed.
+      EXPECT_GE(frames[i - 1].timestamp_us, 1'000'000U);
+      EXPECT_LT(frames[i - 1].timestamp_us, 1'010'000U);
+      EXPECT_GT(frames[i].timestamp_us, 1'490'000U);
+      EXPECT_LE(frames[i].timestamp_us, 1'500'000U);
+      EXPECT_EQ(frames[i].timestamp_us - frames[i - 1].timestamp_us,
+                10'000ULL * (frames[i].sample_seq - frames[i - 1].sample_seq));
+      EXPECT_NE(frames[i].hub_flags & proto::kHubSampleOverrun, 0) << "the frame after the stall is flagged";
+    }
+  }
+  EXPECT_EQ(gaps, 1);
+  EXPECT_EQ(host.decode_errors, 0U);
+  EXPECT_TRUE(answers_get_device_info(host));
+  EXPECT_EQ(board->stop(), 0);
+}
+
+TEST_F(SimBoard, InjectedDisconnectIsAnUnplugAndTheHubTakesTheHostBack) {
+  const std::string sock = path("unplug.hid.sock");
+  auto board = start({"--hid-socket", sock, "--fault", "disconnect=1:0.5"});
+  std::uint32_t last_seq = 0;
+  {
+    Host first;
+    ASSERT_TRUE(first.connect(sock));
+    expect_stream_started(first);
+    // The board closes the connection at 1.0 s of hub time: read_until ends without its condition.
+    EXPECT_FALSE(first.read_until([&](const Received&) { return first.frame_count() >= 100'000; }));
+    ASSERT_GT(first.frame_count(), 0U);
+    last_seq = first.frames().back().sample_seq;
+    EXPECT_LE(last_seq, 100U) << "frames sent after the unplug at 1.0 s";
+  }
+  Host second;
+  ASSERT_TRUE(second.connect(sock));  // the board listens again after 0.5 s of hub time
+  EXPECT_TRUE(answers_get_device_info(second));
+  ASSERT_TRUE(second.read_until([&](const Received&) { return second.frame_count() >= 20; }));
+  // Still streaming, and the hub's clock ran on through the unplug: 0.5 s of samples were never sent.
+  EXPECT_GE(second.frames().front().sample_seq, last_seq + 50);
+  EXPECT_EQ(second.decode_errors, 0U);
+  EXPECT_EQ(board->stop(), 0);
+}
+
+TEST_F(SimBoard, CanBusOffLosesItsWindowAndTheLinkRecovers) {
+  const std::string sock = path("busoff.can.sock");
+  auto board = start({"--can-socket", sock, "--fault", "bus-off=1:0.5"});
+  Host host(Host::Can{1, false});
+  ASSERT_TRUE(host.connect(sock));
+  expect_stream_started(host);
+  ASSERT_TRUE(host.read_until([&](const Received&) { return host.frame_count() >= 300; }));
+  // The samples of [1.0, 1.5) s went nowhere (at most one packet more, cut mid-way when the bus went off).
+  EXPECT_GE(host.samples_missing(), 50U);
+  EXPECT_LE(host.samples_missing(), 52U);
+  EXPECT_GE(host.frames().back().sample_seq, 300U) << "the stream resumed after the bus-off";
+  EXPECT_TRUE(answers_get_device_info(host));
+  EXPECT_EQ(board->stop(), 0);
+}
+
+TEST_F(SimBoard, SlowHostThrottlesTheStreamAndCommandsStillGetThrough) {
+  const std::string sock = path("slow.can.sock");
+  // Classic CAN: a SampleFrame is many frames, so 600 frames/s carries only part of the 100 Hz stream.
+  auto board = start({"--can-socket", sock, "--fault", "slow-host=600"});
+  Host host(Host::Can{1, false});
+  ASSERT_TRUE(host.connect(sock));
+  expect_stream_started(host);
+  ASSERT_TRUE(host.read_until([&](const Received&) { return host.frame_count() >= 100; }));
+  EXPECT_GT(host.samples_missing(), 0U);
+  const auto frames = host.frames();
+  for (std::size_t i = 1; i < frames.size(); ++i) {
+    ASSERT_GT(frames[i].sample_seq, frames[i - 1].sample_seq);
+  }
+  EXPECT_TRUE(answers_get_device_info(host));
+  EXPECT_EQ(board->stop(), 0);
+}
+
+TEST(SimBoardOptions, BadFaultSpecIsRefusedNamingTheItem) {
+  const std::string out = "/tmp/legcal-fault-spec-test.txt";
+  const std::string cmd = std::string(LEGCAL_HUB_SIM_EXE) + " --fault drop=0.01,reorder=2 >" + out + " 2>&1";
+  const int status = std::system(cmd.c_str());
+  EXPECT_NE(status, 0);
+  std::ifstream f(out);
+  const std::string text((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
+  EXPECT_NE(text.find("'reorder=2'"), std::string::npos) << text;
+  std::remove(out.c_str());
 }
 
 }  // namespace
