@@ -15,12 +15,14 @@ SeqpacketServer::~SeqpacketServer() {
 }
 
 void SeqpacketServer::unlisten() noexcept {
-  drop_peer();
+  // The socket file goes before the peer: a host that sees its connection end must not find the old file and
+  // connect into a backlog that is about to be closed.
   if (listen_fd_ >= 0) {
-    ::close(listen_fd_);
     ::unlink(path_.c_str());
+    ::close(listen_fd_);
     listen_fd_ = -1;
   }
+  drop_peer();
 }
 
 Result<void> SeqpacketServer::listen(const std::string& path) noexcept {

@@ -585,6 +585,11 @@ void Session::complete_locked(Answer a, const proto::Ack* ack, const proto::Nack
         device_record_ = *pushing_;
         doc_["current"] = record_to_json(*device_record_);
         finish_locked(OpState::kDone, "verified", "", now_us);
+      } else if (a == Answer::kAck && received_record_bytes_.empty() && o.attempts <= config_.command_retries) {
+        // The Ack came but the LeverArms record before it did not (lost or damaged on the wire): that is no
+        // evidence of a mismatch, so read back again, as after a timeout.
+        outstanding_ = o;
+        send_locked(Purpose::kVerify, now_us);
       } else if (a == Answer::kAck) {
         finish_locked(OpState::kFailed, "readback_mismatch",
                       received_record_bytes_.empty() ? std::string("GetLeverArms was acked without a LeverArms record")
