@@ -3,6 +3,7 @@
 #include "legcal/daemon/daemon.hpp"
 
 #include <cstdlib>
+#include <set>
 #include <thread>
 
 #include <gtest/gtest.h>
@@ -91,6 +92,53 @@ TEST(LocalTransport, HidLinkBothWays) {
   const auto r = l->poll(&packets, 1000);
   ASSERT_FALSE(r.has_value());
   EXPECT_EQ(r.error().code, link::LinkError::kDisconnected);
+  (void)std::system(("rm -rf '" + dir + "'").c_str());
+}
+
+// Each connection's first command carries a random link seq, not 0 every time: a hub whose decoder kept the seq of
+// the previous daemon's last command would drop a first command repeating it as a duplicate.
+TEST(LocalTransport, SequenceCounterStartsAtRandomOnEveryConnection) {
+  const std::string dir = temp_dir();
+  const std::string path = dir + "/s.hid.sock";
+  auto listener = link::seqpacket_listen(path, 0600);
+  ASSERT_TRUE(listener.has_value());
+  // The seq the hub sees in the first command of a connection, and that send() returned.
+  const auto first_seq = [&](link::Link& l) -> int {
+    if (!l.open().has_value()) {
+      return -1;
+    }
+    auto hub = link::seqpacket_accept(*listener, 1000);
+    if (!hub.has_value()) {
+      return -1;
+    }
+    const std::uint8_t expected = l.tx_seq();
+    const auto sent = l.send(proto::GetDeviceInfo{});
+    std::array<std::uint8_t, 128> buf{};
+    const auto n = link::datagram_recv(*hub, Span<std::uint8_t>(buf), 1000);
+    int seq = -1;
+    if (sent.has_value() && n.has_value() && *n > 0) {
+      proto::HidReportDecoder hub_rx(proto::kHidReportIdOut);
+      (void)hub_rx.feed_report(Span<const std::uint8_t>(buf.data(), *n),
+                               [&](const proto::PacketView& p) { seq = p.seq; });
+      EXPECT_EQ(*sent, expected);
+    }
+    EXPECT_EQ(seq, static_cast<int>(expected));
+    l.close();
+    return seq;
+  };
+  std::set<int> new_links;
+  std::set<int> reopened;
+  auto same = link::make_sim_hid_link(path);
+  for (int i = 0; i < 16; ++i) {
+    auto l = link::make_sim_hid_link(path);
+    new_links.insert(first_seq(*l));
+    reopened.insert(first_seq(*same));
+  }
+  EXPECT_EQ(new_links.count(-1), 0U);
+  EXPECT_EQ(reopened.count(-1), 0U);
+  // 16 draws of a byte all equal: 256^-15 if random; certain for a fixed start.
+  EXPECT_GT(new_links.size(), 1U) << "every new link started at the same seq";
+  EXPECT_GT(reopened.size(), 1U) << "a reopened link started at the same seq every time";
   (void)std::system(("rm -rf '" + dir + "'").c_str());
 }
 

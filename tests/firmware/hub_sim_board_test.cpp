@@ -548,6 +548,37 @@ TEST_F(SimBoard, RealTimeKeepsTheSampleGridAndStopsAfterTheDuration) {
   EXPECT_FALSE(file_exists(sock));
 }
 
+// --speed 5: hub time runs five times faster than the wall clock, so 2 s of hub time pass in about 0.4 s of wall
+// time (at speed 1 they cannot take less than 2 s); the stream keeps hub time's 10 ms grid.
+TEST_F(SimBoard, SpeedRunsHubTimeFasterOnTheSameGrid) {
+  const std::string sock = path("fast.hid.sock");
+  const auto start = Clock::now();
+  BoardProcess board(LEGCAL_HUB_SIM_EXE, {"--hid-socket", sock, "--time", "real", "--speed", "5", "--duration", "2",
+                                          "--serial", std::to_string(kSerial)});
+  Host host;
+  ASSERT_TRUE(host.connect(sock));
+  (void)host.send(proto::StartStream{});
+  // Everything until the board closes the connection at the end of its duration (the time-out is for a hang).
+  EXPECT_FALSE(host.read_until([](const Received&) { return false; }, 60.0));
+  EXPECT_EQ(board.wait(), 0);
+  const double wall_s = std::chrono::duration<double>(Clock::now() - start).count();
+  EXPECT_LT(wall_s, 1.5) << "2 s of hub time at speed 5";
+  const auto frames = host.frames();
+  ASSERT_GE(frames.size(), 50U);
+  for (std::size_t i = 1; i < frames.size(); ++i) {
+    ASSERT_GT(frames[i].sample_seq, frames[i - 1].sample_seq);
+    EXPECT_EQ(frames[i].timestamp_us - frames[0].timestamp_us,
+              std::uint64_t{10'000} * (frames[i].sample_seq - frames[0].sample_seq));
+  }
+}
+
+TEST_F(SimBoard, SpeedIsForRealTimeOnly) {
+  BoardProcess board(LEGCAL_HUB_SIM_EXE, {"--hid-socket", path("v.hid.sock"), "--time", "virtual", "--speed", "5"});
+  EXPECT_NE(board.wait(), 0);
+  BoardProcess too_fast(LEGCAL_HUB_SIM_EXE, {"--hid-socket", path("r.hid.sock"), "--speed", "500"});
+  EXPECT_NE(too_fast.wait(), 0);
+}
+
 class SimBoardCan : public SimBoard, public ::testing::WithParamInterface<bool> {};
 
 TEST_P(SimBoardCan, StreamsFramesAndAnswersCommands) {

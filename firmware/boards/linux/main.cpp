@@ -236,7 +236,7 @@ int run(const boards::HubOptions& hub, const boards::EmulatorOptions& emu, const
   fw::BoardInfo board;
   board.serial = hub.serial != 0 ? hub.serial : boards::serial_from_seed(emu.seed);
   board.hw_version = kHwVersion;
-  boards::HostClock clock(hub.time_mode());
+  boards::HostClock clock(hub.time_mode(), hub.speed);
   std::string error;
 
   std::unique_ptr<ReplayImus> replay;
@@ -348,6 +348,7 @@ int main(int argc, char** argv) {
     if (lo.can_ifname.empty() && lo.hidg.empty() && sock.hid_socket.empty() && sock.can_socket.empty()) {
       throw CLI::RequiredError("a host link: --can IFNAME, --hidg DEVICE, --hid-socket PATH or --can-socket PATH");
     }
+    boards::check_hub_options(hub);
   } catch (const CLI::ParseError& e) {
     return app.exit(e);
   }

@@ -23,7 +23,7 @@ int run(const legcal::boards::HubOptions& hub, const legcal::boards::EmulatorOpt
   board.serial = hub.serial != 0 ? hub.serial : serial_from_seed(emu.seed);
   board.hw_version = kHwVersion;
 
-  HostClock clock(hub.time_mode());
+  HostClock clock(hub.time_mode(), hub.speed);
   EmulatedImus imus(emu, clock, hub.duration_s);
   if (!emu.truth_path.empty()) {
     std::string error;
@@ -77,6 +77,7 @@ int main(int argc, char** argv) {
   legcal::boards::add_emulator_options(app, emu);
   try {
     app.parse(argc, argv);
+    legcal::boards::check_hub_options(hub);
   } catch (const CLI::ParseError& e) {
     return app.exit(e);
   }

@@ -1,7 +1,10 @@
 #include "legcal/link/links.hpp"
 
+#include <atomic>
 #include <chrono>
 #include <cstring>
+
+#include <sys/random.h>
 
 #include "legcal/link/local_socket.hpp"
 
@@ -17,6 +20,18 @@ std::uint64_t unix_now_us() noexcept {
   return static_cast<std::uint64_t>(
       std::chrono::duration_cast<std::chrono::microseconds>(std::chrono::system_clock::now().time_since_epoch())
           .count());
+}
+
+std::uint8_t random_link_seq() noexcept {
+  std::uint8_t b = 0;
+  if (::getrandom(&b, 1, GRND_NONBLOCK) == 1) {
+    return b;
+  }
+  // No entropy yet (early boot) or no getrandom: the clock's low bits, mixed with a per-process counter so that
+  // links opened in the same microsecond differ.
+  static std::atomic<std::uint32_t> counter{0};
+  const std::uint64_t x = mono_now_us() * 0x9E3779B97F4A7C15ULL + counter.fetch_add(1) * 0xBF58476D1CE4E5B9ULL;
+  return static_cast<std::uint8_t>(x >> 56U);
 }
 
 void Packet::to_frame(std::vector<std::uint8_t>* out) const {
@@ -46,6 +61,7 @@ Packet Packet::from_view(const proto::PacketView& v, std::uint64_t rx_us) noexce
 
 Expected<void, LinkFailure> HidLink::open() {
   decoder_ = proto::HidReportDecoder(proto::kHidReportIdIn);
+  restart_tx_seq();
   return transport_->open();
 }
 
@@ -124,6 +140,7 @@ LinkStats HidLink::stats() const {
 Expected<void, LinkFailure> CanLink::open() {
   reassembler_ = proto::CanReassembler<8>();
   node_id_ = options_.node_id;
+  restart_tx_seq();
   return transport_->open();
 }
 

@@ -2,6 +2,7 @@
 
 #include <atomic>
 #include <cerrno>
+#include <cmath>
 #include <csignal>
 #include <cstdio>
 #include <cstdlib>
@@ -77,7 +78,18 @@ std::uint64_t HostClock::now_us() const noexcept {
     return virtual_us_;
   }
   const auto d = std::chrono::steady_clock::now() - origin_;
-  return static_cast<std::uint64_t>(std::chrono::duration_cast<std::chrono::microseconds>(d).count());
+  const auto wall_us = std::chrono::duration_cast<std::chrono::microseconds>(d).count();
+  if (speed_ == 1.0) {
+    return static_cast<std::uint64_t>(wall_us);
+  }
+  return static_cast<std::uint64_t>(static_cast<double>(wall_us) * speed_);
+}
+
+std::uint64_t HostClock::wall_us(std::uint64_t hub_us) const noexcept {
+  if (mode_ == TimeMode::kVirtual || speed_ == 1.0) {
+    return hub_us;
+  }
+  return static_cast<std::uint64_t>(std::ceil(static_cast<double>(hub_us) / speed_));
 }
 
 void HostClock::delay_us(std::uint32_t us) noexcept {
@@ -85,10 +97,10 @@ void HostClock::delay_us(std::uint32_t us) noexcept {
     virtual_us_ += us;
     return;
   }
-  // At least us: sleep_for may wake early on a signal, so sleep to the deadline.
+  // At least us of hub time: sleep_for may wake early on a signal, so sleep to the deadline.
   const std::uint64_t until = now_us() + us;
   for (std::uint64_t now = now_us(); now < until; now = now_us()) {
-    std::this_thread::sleep_for(std::chrono::microseconds(until - now));
+    std::this_thread::sleep_for(std::chrono::microseconds(wall_us(until - now)));
   }
 }
 
@@ -314,6 +326,12 @@ void add_hub_options(CLI::App& app, HubOptions& o) {
                  "the host reads, and stands still while no host is connected")
       ->check(CLI::IsMember({"real", "virtual"}))
       ->capture_default_str();
+  app.add_option("--speed", o.speed,
+                 "Real time only: hub time runs this many times faster than the wall clock (now_us scales; the "
+                 "loop's sleeps and the driver's waits shrink by the factor). The stream keeps the sample grid of "
+                 "hub time, so a host sees speed times the sample rate")
+      ->check(CLI::Range(kMinSpeed, kMaxSpeed))
+      ->capture_default_str();
   app.add_option("--duration", o.duration_s, "Exit after this many seconds of hub time (0 = until SIGINT/SIGTERM)")
       ->check(CLI::NonNegativeNumber)
       ->capture_default_str();
@@ -323,6 +341,12 @@ void add_hub_options(CLI::App& app, HubOptions& o) {
   app.add_flag("--refuse-lever-arms", o.refuse_lever_arms,
                "Write-protect the NV flash: SetLeverArms is Nacked with kStorageFailure");
   app.add_flag("--stats", o.stats, "Print hub, link and driver counters on exit");
+}
+
+void check_hub_options(const HubOptions& o) {
+  if (o.time_mode() == TimeMode::kVirtual && o.speed != 1.0) {
+    throw CLI::ValidationError("--speed", "applies to --time real only (virtual time runs as fast as the host reads)");
+  }
 }
 
 void add_can_options(CLI::App& app, SocketOptions& o) {
@@ -373,8 +397,12 @@ int HubRunner::run(const RunSettings& settings) {
     return 2;
   }
   const bool virtual_time = clock_.mode() == TimeMode::kVirtual;
-  std::fprintf(stderr, "%s: serial %s, %s, %s time, %s\n", name, serial_hex(board_.serial).c_str(),
-               port_.describe().c_str(), virtual_time ? "virtual" : "real", settings.description.c_str());
+  char speed[32] = "";
+  if (!virtual_time && clock_.speed() != 1.0) {
+    std::snprintf(speed, sizeof speed, " (x%g)", clock_.speed());
+  }
+  std::fprintf(stderr, "%s: serial %s, %s, %s time%s, %s\n", name, serial_hex(board_.serial).c_str(),
+               port_.describe().c_str(), virtual_time ? "virtual" : "real", speed, settings.description.c_str());
 
   // Real time: the solve takes seconds (under the sanitizers, tens of seconds), so it runs beside the sampler.
   std::atomic<bool> worker_stop{false};
@@ -435,7 +463,7 @@ int HubRunner::run(const RunSettings& settings) {
       }
       const std::uint64_t next = hub_->next_sample_us();
       if (next > now) {
-        port_.wait_input(next - now);
+        port_.wait_input(clock_.wall_us(next - now));
       }
     }
   }

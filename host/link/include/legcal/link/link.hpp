@@ -92,10 +92,19 @@ struct LinkStats {
 [[nodiscard]] std::uint64_t mono_now_us() noexcept;
 /// Wall-clock time in microseconds since the Unix epoch.
 [[nodiscard]] std::uint64_t unix_now_us() noexcept;
+/// A random link sequence number (getrandom; a clock-and-counter mix where that fails), where a link's counter
+/// starts.
+[[nodiscard]] std::uint8_t random_link_seq() noexcept;
 
+/// The link sequence counter starts at a random value on every link and again on every open(): the hub's stream
+/// decoder drops a packet that repeats the previous packet's seq as a duplicate, and a hub that stayed powered
+/// across a daemon restart (or a reconnect without a bus reset, as on CAN) still holds the seq of the old
+/// connection's last command. A counter starting at 0 each time loses the new connection's first command whenever
+/// the old connection's last one carried 0 too (after 1, 257, ... commands); a random start makes it 1 in 256
+/// per (re)connection, and the handshake retries GetDeviceInfo.
 class Link {
  public:
-  Link() = default;
+  Link() noexcept : tx_seq_(random_link_seq()) {}
   Link(const Link&) = delete;
   Link& operator=(const Link&) = delete;
   virtual ~Link() = default;
@@ -128,9 +137,15 @@ class Link {
     tx_seq_ = static_cast<std::uint8_t>(tx_seq_ + 1U);
     return seq;
   }
+  /// The sequence number the next send() uses.
+  [[nodiscard]] std::uint8_t tx_seq() const noexcept { return tx_seq_; }
+
+ protected:
+  /// A new connection on the same link object: a fresh random start (the concrete open() calls it).
+  void restart_tx_seq() noexcept { tx_seq_ = random_link_seq(); }
 
  private:
-  std::uint8_t tx_seq_ = 0;
+  std::uint8_t tx_seq_;
 };
 
 }  // namespace legcal::link

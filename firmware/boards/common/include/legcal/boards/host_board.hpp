@@ -30,24 +30,36 @@ class FileNvStorage;
 namespace legcal::boards {
 
 enum class TimeMode : std::uint8_t {
-  kReal,     ///< the loop sleeps to each sample instant; hub time is steady_clock since start
+  kReal,     ///< the loop sleeps to each sample instant; hub time is steady_clock since start (times --speed)
   kVirtual,  ///< the clock jumps to each sample instant; runs as fast as the host reads (see HubRunner)
 };
 
-/// The hub's clock on a host. Real: steady_clock since construction (delay_us sleeps). Virtual: moves only in
-/// delay_us() and advance_to(), so the driver's datasheet waits cost no wall time. Main thread only.
+/// --speed: hub seconds per wall-clock second in real time.
+constexpr double kMinSpeed = 0.1;
+constexpr double kMaxSpeed = 50.0;
+
+/// The hub's clock on a host. Real: steady_clock since construction, scaled by speed (hub time runs speed times
+/// faster than the wall clock; delay_us sleeps 1/speed of its argument in wall time). Virtual: moves only in
+/// delay_us() and advance_to(), so the driver's datasheet waits cost no wall time; speed does not apply. Main
+/// thread only.
 class HostClock final : public hal::Clock {
  public:
-  explicit HostClock(TimeMode mode) noexcept : mode_(mode), origin_(std::chrono::steady_clock::now()) {}
+  explicit HostClock(TimeMode mode, double speed = 1.0) noexcept
+      : mode_(mode), speed_(mode == TimeMode::kReal ? speed : 1.0), origin_(std::chrono::steady_clock::now()) {}
 
   [[nodiscard]] std::uint64_t now_us() const noexcept override;
   void delay_us(std::uint32_t us) noexcept override;
   /// Virtual time only: jumps forward to t_us (an earlier t_us is ignored, time never goes back).
   void advance_to(std::uint64_t t_us) noexcept;
+  /// The wall-clock time a span of hub time takes (real time: hub_us / speed; rounded up, so a wait to a hub
+  /// instant never ends before it).
+  [[nodiscard]] std::uint64_t wall_us(std::uint64_t hub_us) const noexcept;
   [[nodiscard]] TimeMode mode() const noexcept { return mode_; }
+  [[nodiscard]] double speed() const noexcept { return speed_; }
 
  private:
   TimeMode mode_;
+  double speed_;
   std::chrono::steady_clock::time_point origin_;
   std::uint64_t virtual_us_ = 0;
 };
@@ -157,6 +169,7 @@ class BoardNv {
 
 struct HubOptions {
   std::string time = "real";
+  double speed = 1.0;       ///< real time: hub seconds per wall-clock second
   double duration_s = 0.0;  ///< 0: until SIGINT/SIGTERM
   std::uint64_t serial = 0;
   std::string nv_path;
@@ -165,6 +178,9 @@ struct HubOptions {
   [[nodiscard]] TimeMode time_mode() const noexcept { return time == "virtual" ? TimeMode::kVirtual : TimeMode::kReal; }
 };
 void add_hub_options(CLI::App& app, HubOptions& o);
+/// What the parser cannot check alone (--speed with --time virtual). Throws CLI::ValidationError, for main()'s
+/// catch of the parse errors (call it inside that try block, after parse()).
+void check_hub_options(const HubOptions& o);
 
 struct SocketOptions {
   std::string hid_socket;
