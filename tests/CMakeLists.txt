@@ -31,9 +31,10 @@ if(TARGET legcal_hal_linux)
   add_subdirectory(hil)
 endif()
 
-# legcald end to end: the daemon, fake hubs on the local transport (tests/fakehub) and the CLI (tests/cli/daemon.sh).
+# legcald end to end: the daemon, the firmware's sim board (legcal-hub-sim) on the local transport, and the CLI
+# (tests/cli/daemon.sh); the fake hub (tests/fakehub) only for the read-back mismatch the firmware cannot produce.
 foreach(c IN ITEMS plugin unplug two_suits nack config)
   add_test(NAME cli.daemon_${c} COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/daemon.sh $<TARGET_FILE:legcald>
-           $<TARGET_FILE:legcal> $<TARGET_FILE:legcal_fake_hub> ${c})
+           $<TARGET_FILE:legcal> $<TARGET_FILE:legcal-hub-sim> $<TARGET_FILE:legcal_fake_hub> ${c})
   set_tests_properties(cli.daemon_${c} PROPERTIES TIMEOUT 300)
 endforeach()
