@@ -345,7 +345,7 @@ int run(const boards::HubOptions& hub, const boards::EmulatorOptions& emu, const
   fw::BoardInfo board;
   board.serial = hub.serial != 0 ? hub.serial : boards::serial_from_seed(emu.seed);
   board.hw_version = kHwVersion;
-  boards::HostClock clock(hub.time_mode());
+  boards::HostClock clock(hub.time_mode(), hub.speed);
   std::string error;
 
   std::unique_ptr<ReplayImus> replay;
@@ -483,6 +483,7 @@ int main(int argc, char** argv) {
     if (!boards::fault_config(fault_options, can_link, &faults, &error)) {
       throw CLI::ValidationError("--fault", error);
     }
+    boards::check_hub_options(hub);
   } catch (const CLI::ParseError& e) {
     return app.exit(e);
   }
