@@ -3,15 +3,17 @@
 # emulated ICM-20948s worn by the simulated wearer) on the local transport + the legcal CLI. One case per run:
 #   plugin      plug-in calibration: window, solve, SetLeverArms, Ack, read-back; show, status, push, record;
 #               accuracy against the simulator's truth; the history file on disk
-#   unplug      the hub process is killed mid-window (a power cut) and started again on the same NV file (a reboot):
+#   unplug      the hub process goes away mid-window (at 8 s of hub time) and starts again on the same NV file (a reboot):
 #               the daemon restarts the window and the calibration still completes
 #   two_suits   a HID suit and a CAN suit (node 9) at once, each calibrated and verified on its own
 #   nack        a hub whose NV flash is write-protected (--refuse-lever-arms: the firmware Nacks SetLeverArms with
 #               kStorageFailure): outcome nack after the retries, exit 4, nothing on the hub; and a hub whose
 #               read-back differs: outcome readback_mismatch
 #   config      legcald refuses a bad config naming the line and key; --check-config; --help
-# Hub clocks run 5x real time (--speed 5). The test fake hub (tests/fakehub) is left only where the firmware cannot behave that way: a read-back that
-# differs from what was stored (--corrupt-readback; the firmware returns its NV record byte for byte).
+# Hub clocks run in virtual time (--time virtual: as fast as legcald reads, lossless, and standing still until the
+# host's first command, so a loaded CI machine gives the same samples at the same hub times). The test
+# fake hub (tests/fakehub) is left only where the firmware cannot behave that way: a read-back that differs from
+# what was stored (--corrupt-readback; the firmware returns its NV record byte for byte).
 # usage: daemon.sh LEGCALD LEGCAL HUB_SIM FAKE_HUB CASE
 set -euo pipefail
 legcald="$1"
@@ -66,7 +68,8 @@ start_hub() {  # socket-name serial [legcal-hub-sim options...]
   local name="$1" serial="$2" flavour=--hid-socket
   shift 2
   case "$name" in *.can.sock) flavour=--can-socket ;; esac
-  "$hub_sim" "$flavour" "$dir/sim/$name" --serial "0x$serial" --time real --speed 5 --nv "$dir/$serial.nv" \
+  # shellcheck disable=SC2086 # HUB_TIME is two words on purpose
+  "$hub_sim" "$flavour" "$dir/sim/$name" --serial "0x$serial" ${HUB_TIME:---time virtual} --nv "$dir/$serial.nv" \
     --truth "$dir/$serial.truth.json" "$@" >>"$dir/$serial.hub.log" 2>&1 &
   hub_pid=$!
   pids+=($hub_pid)
@@ -131,28 +134,19 @@ plugin)
   ;;
 unplug)
   start_daemon ""
+  # The hub unplugs itself 8 s of hub time into its life (--duration: it stops and its socket goes), mid-window
+  # whatever the machine's load, and is then started again on the same NV file (a reboot).
+  start_hub suit1.hid.sock cafe0002 --seed 4 --duration 8
+  wait "$hub_pid" 2>/dev/null || true
+  grep -q "stopped at hub time 8" "$dir/cafe0002.hub.log" || fail "the hub did not stop at 8 s: $(cat "$dir/cafe0002.hub.log")"
+  for _ in $(seq 100); do grep -q "detached" "$dir/legcald.log" && break; sleep 0.1; done
+  grep -q "cafe0002 attached" "$dir/legcald.log" && grep -q "detached" "$dir/legcald.log" ||
+    fail "legcald did not see the hub come and go"
   start_hub suit1.hid.sock cafe0002 --seed 4
-  "$legcal" devices --wait-for 1 --timeout 20 >/dev/null || fail "device did not appear"
+  # The calibration that started when the hub first appeared goes on after the replug; --attach follows it.
   "$legcal" calibrate --attach --device cafe0002 --json >"$dir/cal.json" &
   cal=$!
   pids+=($cal)
-  # Mid-window: at least 6 s of the 20 s window collected (hub time).
-  mid=0
-  for _ in $(seq 300); do
-    "$legcal" status --device cafe0002 --json >"$dir/status0.json" 2>/dev/null || true
-    if python3 -c "import json,sys; o=json.load(open(sys.argv[1]))['status'][0]['operation']; sys.exit(0 if o['state'] == 'collecting' and o['elapsed_s'] >= 6 else 1)" \
-      "$dir/status0.json" 2>/dev/null; then
-      mid=1
-      break
-    fi
-    sleep 0.1
-  done
-  [ "$mid" -eq 1 ] || fail "the window did not reach 6 s: $(cat "$dir/status0.json")"
-  # A power cut (no clean exit: the socket file stays behind), then the reboot on the same NV file.
-  kill -KILL "$hub_pid"
-  wait "$hub_pid" 2>/dev/null || true
-  sleep 1
-  start_hub suit1.hid.sock cafe0002 --seed 4
   rc=0
   wait "$cal" || rc=$?
   [ "$rc" -eq 0 ] || fail "calibrate exited $rc: $(cat "$dir/cal.json")"

@@ -364,7 +364,7 @@ std::string BoardNv::describe() const {
 void add_hub_options(CLI::App& app, HubOptions& o) {
   app.add_option("--time", o.time,
                  "real: the loop sleeps to each sample instant; virtual: the clock jumps to each instant, as fast as "
-                 "the host reads, and stands still while no host is connected")
+                 "the host reads, and stands still while no host is connected or it has not sent its first command")
       ->check(CLI::IsMember({"real", "virtual"}))
       ->capture_default_str();
   app.add_option("--speed", o.speed,
@@ -496,6 +496,7 @@ int HubRunner::run(const RunSettings& settings) {
   const std::uint64_t end_us =
       settings.duration_s > 0.0 ? static_cast<std::uint64_t>(settings.duration_s * 1e6 + 0.5) : UINT64_MAX;
   bool was_connected = false;
+  std::uint32_t heard_mark = 0;  ///< packets received when the host was last seen absent (virtual time)
   bool stalled = false;
   constexpr std::uint64_t kIdleWaitUs = 100000;
   while (!stop_requested()) {
@@ -547,7 +548,14 @@ int HubRunner::run(const RunSettings& settings) {
         continue;
       }
       if (!connected) {
+        heard_mark = port_.link().stats().packets_received;
         port_.wait_input(kIdleWaitUs);  // hub time stands still until a host is there
+        continue;
+      }
+      if (port_.link().stats().packets_received == heard_mark) {
+        // ... and until it has said something: what follows its first command (the stream's timestamps, scheduled
+        // faults) must not depend on how quickly the host process got to send it.
+        port_.wait_input(kIdleWaitUs);
         continue;
       }
       if (port_.tx_pending() || !port_.wait_writable(0)) {

@@ -236,8 +236,9 @@ struct RunSettings {
 ///   - real time: tick, then sleep until the next sample instant or host input; the solve runs on a worker thread
 ///     so sampling goes on meanwhile, as on the MCU where it runs at a lower priority;
 ///   - virtual time: tick, run a ready solve inline (the clock stands still meanwhile), and advance the clock to
-///     the next sample instant only while a host is connected and its socket has room: hub time pauses without a
-///     host and waits for a slow one, so the stream is lossless and the same bytes come out on every run.
+///     the next sample instant only while a host is connected, has sent its first command, and its socket has room:
+///     hub time pauses without a host and waits for a slow one, so the stream is lossless and the same bytes come
+///     out on every run.
 ///   - Reset (reboot) builds a new Hub on the same ports and NV, as a reboot would; factory reset erased NV first.
 class HubRunner {
  public:
