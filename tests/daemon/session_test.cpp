@@ -124,6 +124,7 @@ class SessionTest : public ::testing::Test {
   void SetUp() override {
     config.window_s = 2.0;
     config.max_window_s = 2.0;
+    config.excitation_target = 0.0;  // the fake samples do not move; MaxWindowBelowTheTarget... sets it
     config.command_timeout_ms = 100;
     config.command_retries = 2;
     config.time_sync_interval_ms = 1000000;  // out of the way unless a test wants it
@@ -229,6 +230,36 @@ TEST_F(SessionTest, TimeJumpRestartsWindowAndDuplicatesAreDropped) {
   EXPECT_EQ(st["operation"]["window_restarts"], 1);
   EXPECT_EQ(st["operation"]["last_restart_reason"], "hub clock jumped");
   EXPECT_EQ(st["operation"]["frames"], 1);
+}
+
+TEST_F(SessionTest, MaxWindowBelowTheExcitationTargetIsSolvedButNotPushedUntilAsked) {
+  config.excitation_target = 0.5;
+  config.max_window_s = 3.0;
+  session = std::make_unique<Session>(0x1234, config, std::make_unique<FakeSolver>(), &store);
+  solver = nullptr;
+  connect();
+  feed(0, 250);  // 2.5 s of a still suit: the window is full, the meter is not
+  EXPECT_EQ(state(), "collecting");
+  feed(250, 52);  // max_window_s reached (3.01 s: sample times are sums of 0.01 s steps)
+  tick();
+  // The fake solver of this session answers at once (release is its default).
+  for (int i = 0; i < 5 && state() != "done"; ++i) {
+    tick();
+  }
+  ASSERT_EQ(state(), "done") << session->status().dump(1);
+  EXPECT_EQ(outcome()["outcome"], "solved");
+  EXPECT_EQ(outcome()["trigger"], "max_window");
+  EXPECT_FALSE(outcome()["pushed"].get<bool>());
+  EXPECT_NE(outcome()["message"].get<std::string>().find("below the target"), std::string::npos);
+  ASSERT_TRUE(outcome().contains("record"));  // kept for a push by hand
+  while (!link.sent.empty()) {
+    EXPECT_NE(link.take().id, proto::MsgId::kSetLeverArms);
+  }
+  std::string why;
+  EXPECT_NE(session->push_latest(&why), 0U) << why;
+  tick();
+  EXPECT_EQ(link.take().id, proto::MsgId::kSetLeverArms);
+  EXPECT_EQ(state(), "pushing");
 }
 
 TEST_F(SessionTest, PushAckAndReadBackVerify) {

@@ -791,15 +791,28 @@ void Session::on_solved_locked(SolveOutput out, std::uint64_t now_us) {
                   std::string("calibration status ") + calib::to_string(r.status) + ": not pushed", now_us);
     return;
   }
-  if (!op_push_) {
-    finish_locked(OpState::kDone, "solved", "not pushed (push disabled)", now_us);
-    return;
-  }
   std::uint32_t gen = device_record_ ? device_record_->generation : 0;
   if (doc_.contains("last_generation") && doc_["last_generation"].is_number_unsigned()) {
     gen = std::max(gen, doc_["last_generation"].get<std::uint32_t>());
   }
   const auto created = static_cast<std::uint32_t>(link::unix_now_us() / 1000000ULL);
+  if (!op_push_) {
+    unpushed_ = make_record(solved_->result, gen + 1, created);  // in the history, for a later `legcal push`
+    finish_locked(OpState::kDone, "solved", "not pushed (push disabled)", now_us);
+    return;
+  }
+  if (op_trigger_ == "max_window" && op_excitation_.available && !op_excitation_.sufficient()) {
+    // A window that never met the excitation target is solved (the result is kept in the history) but not put on
+    // the device automatically: the solver's own checks cannot tell a poorly excited window from a good one
+    // reliably enough to overwrite lever arms the suit already has. `legcal push` sends it on purpose.
+    char text[160];
+    std::snprintf(text, sizeof text,
+                  "excitation stayed below the target for max_window_s (hip %.2f, knee %.2f < %.2f): not pushed",
+                  op_excitation_.hip.score, op_excitation_.knee.score, config_.excitation_target);
+    unpushed_ = make_record(solved_->result, gen + 1, created);
+    finish_locked(OpState::kDone, "solved", text, now_us);
+    return;
+  }
   begin_push_locked(make_record(solved_->result, gen + 1, created), now_us);
 }
 
@@ -842,7 +855,10 @@ void Session::finish_locked(OpState final_state, const std::string& outcome, con
   e["verified"] = outcome == "verified";
   if (pushing_) {
     e["record"] = record_to_json(*pushing_);
+  } else if (unpushed_) {
+    e["record"] = record_to_json(*unpushed_);
   }
+  unpushed_.reset();
   e["latency_ms"] = {{"solve", ms_between(t_complete_us_, t_solved_us_)},
                      {"acked", ms_between(t_complete_us_, t_acked_us_)},
                      {"verified", outcome == "verified" ? ms_between(t_complete_us_, now_us) : -1.0}};

@@ -225,6 +225,7 @@ class Session {
   std::uint64_t meter_next_ts_us_ = 0;
   std::optional<SolveOutput> solved_;
   std::optional<proto::LeverArms> pushing_;
+  std::optional<proto::LeverArms> unpushed_;  ///< a solved record kept out of the device (history only)
   std::vector<std::uint8_t> pushing_bytes_;
   std::uint64_t t_complete_us_ = 0;
   std::uint64_t t_solved_us_ = 0;

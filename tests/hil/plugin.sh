@@ -1,0 +1,161 @@
+#!/usr/bin/env bash
+# A full plug-in calibration through one link: the replay fake (`legcal replay`: the firmware's linux board playing
+# a recording) as the device, legcald finding it on that link, `legcal calibrate --attach` to the end, lever arms
+# pushed, acked and read back. Then the same again with faults injected on the device's link (drop, corrupt,
+# duplicate, reorder, stall, disconnect, and bus-off on CAN): legcald must survive, and a result it calls verified
+# must be what the device holds, which a fresh boot of the device on the same NV file shows.
+#
+#   plugin.sh BIN_DIR KIND [RECORDING.csv]
+#   KIND: can_fd (vcan0, CAN FD) | can_classic (the hub on can0, legcald on can1: two SJA1000s on one bus) |
+#         hidraw | libusb (a USB gadget on dummy_udc, hidapi's hidraw or libusb backend) | uhid | local (the sim
+#         transport, for a run on any machine)
+# BIN_DIR holds legcal, legcald and legcal-hub-linux. Without RECORDING a simulated suit is recorded first (the
+# truth is then known and the error printed). Prints one line per run:
+#   LEGCAL-PLUGIN kind=K run=clean|faults outcome=O frames_per_s=F lost=N bad_crc=N ...
+set -euo pipefail
+bin="$1"
+kind="$2"
+recording="${3:-}"
+dir="$(mktemp -d "${TMPDIR:-/tmp}/legcal_plugin_XXXXXX")"
+pids=()
+cleanup() {
+  for p in "${pids[@]}"; do kill "$p" 2>/dev/null || true; done
+  for p in "${pids[@]}"; do wait "$p" 2>/dev/null || true; done
+  rm -rf "$dir"
+}
+trap cleanup EXIT
+[ -n "${LEGCAL_PLUGIN_KEEP:-}" ] && trap - EXIT
+fail() {
+  echo "FAIL (plugin $kind): $*" >&2
+  for f in "$dir"/legcald.log "$dir"/hub*.log; do
+    [ -f "$f" ] && { echo "--- $(basename "$f") ---" >&2; tail -n 25 "$f" >&2; }
+  done
+  exit 1
+}
+json_get() {  # file python-expression-on-j
+  python3 -c "import json,sys; j=json.load(open(sys.argv[1])); print($2)" "$1"
+}
+serial=00000000ca11ab1e
+export LEGCAL_SOCKET="$dir/legcald.sock"
+
+# Link, daemon keys and hub options per kind. Hub time runs at 2x real time where the link has room for it.
+hub_link=()
+speed=2
+can=0
+daemon_link="usb = false"
+case "$kind" in
+  can_fd) hub_link=(--can vcan0 --can-fd); daemon_link=$'usb = false\ncan_interfaces = vcan0\ncan_fd = true'; can=1 ;;
+  # 1 Mbit/s classic CAN carries one 100 Hz suit (about 2,600 frames/s), not two: real time.
+  can_classic) hub_link=(--can can0); daemon_link=$'usb = false\ncan_interfaces = can1\ncan_fd = false'; can=1; speed=1 ;;
+  hidraw | libusb) hub_link=(--usb-gadget auto); daemon_link=$'usb = true\nhid_backend = '"$kind" ;;
+  uhid) hub_link=(--uhid); daemon_link=$'usb = true\nhid_backend = hidraw' ;;
+  local) hub_link=(--hid-socket "$dir/sim/suit.hid.sock"); daemon_link="usb = false" ;;
+  *) fail "unknown kind" ;;
+esac
+sim_dir=off
+[ "$kind" = local ] && sim_dir="$dir/sim"
+mkdir -p "$dir/sim" "$dir/state"
+cat >"$dir/legcald.conf" <<EOF
+control_socket = $LEGCAL_SOCKET
+state_dir = $dir/state
+sim_dir = $sim_dir
+$daemon_link
+can_probe_interval_ms = 500
+scan_interval_ms = 200
+window_s = 8
+max_window_s = 60
+log_level = debug
+EOF
+
+truth=()
+if [ -z "$recording" ]; then
+  recording="$dir/suit.csv"
+  "$bin/legcal" simulate --type 0 --seed 5 --duration 40 --rate 100 --noise mems --out "$recording" \
+    --truth "$dir/truth.json" >/dev/null || fail "simulate exited $?"
+  truth=(--truth "$dir/truth.json")
+fi
+
+"$bin/legcald" --config "$dir/legcald.conf" >"$dir/legcald.log" 2>&1 &
+pids+=($!)
+for _ in $(seq 100); do [ -S "$LEGCAL_SOCKET" ] && break; sleep 0.1; done
+[ -S "$LEGCAL_SOCKET" ] || fail "legcald did not create its socket"
+
+hub_pid=0
+start_hub() {  # log-name [more hub options]
+  local log="$1"
+  shift
+  "$bin/legcal" replay "$recording" "${truth[@]}" --hub "$bin/legcal-hub-linux" "${hub_link[@]}" \
+    --serial "0x$serial" --nv "$dir/hub.nv" --time real --speed "$speed" --stats "$@" >"$dir/$log.log" 2>&1 &
+  hub_pid=$!
+  pids+=($hub_pid)
+}
+stop_hub() {
+  kill -TERM "$hub_pid" 2>/dev/null || true
+  wait "$hub_pid" 2>/dev/null || true
+}
+
+run() {  # name [fault options]
+  local name="$1"
+  shift
+  start_hub "hub-$name" "$@"
+  "$bin/legcal" devices --wait-for 1 --timeout 60 >/dev/null || fail "$name: the device did not appear"
+  local rc=0 t0 t1
+  t0=$(date +%s.%N)
+  "$bin/legcal" calibrate --attach --device "$serial" --json --quiet >"$dir/$name.json" || rc=$?
+  t1=$(date +%s.%N)
+  [ -s "$dir/$name.json" ] || fail "$name: calibrate printed nothing (exit $rc)"
+  "$bin/legcal" status --device "$serial" --json >"$dir/$name.status.json" || fail "$name: status exited $?"
+  stop_hub
+  local outcome
+  outcome="$(json_get "$dir/$name.json" 'j["outcome"]["outcome"]')"
+  local stats
+  stats="$(json_get "$dir/$name.status.json" '" ".join("%s=%s" % (k, j["status"][0]["link_stats"][k]) for k in ("packets_rx", "bad_crc", "lost_packets", "duplicates", "late")) + " samples=%s lost=%s interpolated=%s" % tuple(j["status"][0]["ingest"][k] for k in ("samples", "lost", "interpolated"))')"
+  local fps
+  fps="$(python3 -c "print('%.0f' % ($(json_get "$dir/$name.status.json" 'j["status"][0]["ingest"]["samples"]') / ($t1 - $t0)))")"
+  echo "LEGCAL-PLUGIN kind=$kind run=$name outcome=$outcome rc=$rc wall_s=$(python3 -c "print('%.1f' % ($t1 - $t0))") samples_per_s=$fps $stats restarts=$(json_get "$dir/$name.json" 'j["outcome"].get("window_restarts", 0)')"
+  grep '^legcal-hub-linux: faults:' "$dir/hub-$name.log" || true
+  if [ "$outcome" = verified ]; then
+    [ "$rc" -eq 0 ] || fail "$name: verified but exit $rc"
+    [ "$(json_get "$dir/$name.json" 'j["outcome"]["acked"]')" = True ] || fail "$name: verified without an Ack"
+    json_get "$dir/$name.json" 'j["outcome"]["record"]["record_hex"]' >"$dir/$name.pushed"
+    if [ ${#truth[@]} -gt 0 ]; then
+      json_get "$dir/$name.json" 'json.dumps(j["outcome"]["result"])' >"$dir/$name.result.json"
+      "$bin/legcal" compare "$dir/$name.result.json" "$dir/truth.json" | grep 'RMSE' || true
+    fi
+  else
+    [ "$rc" -ne 0 ] || fail "$name: outcome $outcome but exit 0"
+    json_get "$dir/$name.json" 'j["outcome"]["message"]' | grep -q . || fail "$name: outcome $outcome says nothing"
+    echo "  $name: $(json_get "$dir/$name.json" 'j["outcome"]["message"]')"
+  fi
+  LAST_OUTCOME="$outcome"
+}
+
+# 1. Clean: must verify.
+run clean
+[ "$LAST_OUTCOME" = verified ] || fail "clean run: outcome $LAST_OUTCOME: $(cat "$dir/clean.json")"
+
+# 2. Faults on the device's link. The daemon must live through them and tell the truth about the push.
+faults="drop=0.003,corrupt=0.003,dup=0.005,reorder=0.005,stall=2:0.5,disconnect=4:1"
+[ "$can" -eq 1 ] && faults+=",bus-off=6:0.3"
+faults="${LEGCAL_PLUGIN_FAULTS:-$faults}"
+run faults --fault "$faults" --fault-seed 7
+"$bin/legcal" devices >/dev/null || fail "legcald is gone after the faults"
+
+# 3. A fresh boot of the device on the same NV: what it holds is what the daemon last called verified.
+if [ "$LAST_OUTCOME" = verified ]; then
+  expect="$(cat "$dir/faults.pushed")"
+else
+  expect="$(cat "$dir/clean.pushed")"
+fi
+start_hub hub-readback
+"$bin/legcal" devices --wait-for 1 --timeout 60 >/dev/null || fail "read-back: the device did not appear"
+held=""
+for _ in $(seq 100); do
+  "$bin/legcal" show --device "$serial" --json >"$dir/show.json" 2>/dev/null || true
+  held="$(json_get "$dir/show.json" 'j["show"]["current"]["record_hex"]' 2>/dev/null || true)"
+  [ -n "$held" ] && [ "$held" != None ] && break
+  sleep 0.1
+done
+[ "$held" = "$expect" ] || fail "the rebooted device holds a different record than the one reported verified"
+echo "LEGCAL-PLUGIN kind=$kind readback=ok"
+stop_hub
