@@ -59,7 +59,8 @@ log_level = debug
 $1
 EOF
   "$legcald" --config "$dir/legcald.conf" >"$dir/legcald.log" 2>&1 &
-  pids+=($!)
+  legcald_pid=$!
+  pids+=($legcald_pid)
   for _ in $(seq 100); do [ -S "$sock" ] && return 0; sleep 0.1; done
   fail "legcald did not create its socket"
 }
@@ -131,6 +132,17 @@ plugin)
   "$legcal" show --device ffff --json >/dev/null 2>"$dir/err.txt" || rc=$?
   [ "$rc" -eq 1 ] && grep -q unknown_device "$dir/err.txt" || fail "unknown device: rc $rc $(cat "$dir/err.txt")"
   "$legcal" devices >/dev/null || fail "daemon gone after a bad request"
+  # Unplugged, the daemon goes idle: a busy loop (an unread wake-up pipe once spun a core after the first
+  # detach) would use about all of the 3 s; an idle one a few clock ticks.
+  kill -TERM "$hub_pid"
+  wait "$hub_pid" 2>/dev/null || true
+  for _ in $(seq 50); do grep -q "detached" "$dir/legcald.log" && break; sleep 0.1; done
+  sleep 0.5
+  cpu0=$(awk '{print $14 + $15}' "/proc/$legcald_pid/stat")
+  sleep 3
+  cpu1=$(awk '{print $14 + $15}' "/proc/$legcald_pid/stat")
+  ticks=$(getconf CLK_TCK)
+  [ $((cpu1 - cpu0)) -lt $((ticks)) ] || fail "idle legcald used $((cpu1 - cpu0)) of $((3 * ticks)) clock ticks in 3 s"
   ;;
 unplug)
   start_daemon ""

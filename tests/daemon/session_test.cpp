@@ -247,7 +247,7 @@ TEST_F(SessionTest, MaxWindowBelowTheExcitationTargetIsSolvedButNotPushedUntilAs
     tick();
   }
   ASSERT_EQ(state(), "done") << session->status().dump(1);
-  EXPECT_EQ(outcome()["outcome"], "solved");
+  EXPECT_EQ(outcome()["outcome"], "low_excitation");
   EXPECT_EQ(outcome()["trigger"], "max_window");
   EXPECT_FALSE(outcome()["pushed"].get<bool>());
   EXPECT_NE(outcome()["message"].get<std::string>().find("below the target"), std::string::npos);

@@ -701,6 +701,30 @@ TEST(LinuxBoard, ReplayedWindowStreamsTheRecordedSamples) {
   (void)std::system(("rm -rf " + dir).c_str());
 }
 
+TEST(LinuxBoard, ReplayEndsWithTheRecordingInsteadOfHoldingItsLastSample) {
+  const std::string dir = temp_dir();
+  const std::string sock = dir + "/end.hid.sock";
+  const std::string window = kData + "/hub_window_34s_100hz.bin";
+  std::ifstream f(window, std::ios::binary);
+  const std::vector<std::uint8_t> bytes((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
+  const auto rec = fw::ReplayRecording::parse(bytes.data(), bytes.size());
+  ASSERT_TRUE(rec.has_value());
+  BoardProcess board(LEGCAL_HUB_LINUX_EXE, {"--hid-socket", sock, "--replay", window, "--time", "virtual"});
+  Host host;
+  ASSERT_TRUE(host.connect(sock));
+  (void)host.send(proto::StartStream{});
+  // The board goes away at the end: read_until ends on the closed connection, not on its condition.
+  EXPECT_FALSE(host.read_until([&](const Received&) { return host.frame_count() > rec->count() + 10U; }));
+  EXPECT_EQ(board.wait(), 0);
+  const auto frames = host.frames();
+  ASSERT_FALSE(frames.empty());
+  // Every sample streamed is one of the recording's: none past its end, and the stream got close to the end.
+  const std::uint32_t first = frames.front().sample_seq;
+  EXPECT_LT(frames.back().sample_seq - first, rec->count());
+  EXPECT_GT(frames.back().sample_seq - first + 5U, rec->count() - first);
+  (void)std::system(("rm -rf " + dir).c_str());
+}
+
 TEST(LinuxBoard, MissingCanInterfaceIsAnErrorNotAHang) {
   BoardProcess board(LEGCAL_HUB_LINUX_EXE, {"--can", "legcalnone0", "--time", "virtual"});
   EXPECT_EQ(board.wait(), 2);

@@ -5,17 +5,19 @@
 # duplicate, reorder, stall, disconnect, and bus-off on CAN): legcald must survive, and a result it calls verified
 # must be what the device holds, which a fresh boot of the device on the same NV file shows.
 #
-#   plugin.sh BIN_DIR KIND [RECORDING.csv]
+#   plugin.sh LEGCAL LEGCALD LEGCAL_HUB_LINUX KIND [RECORDING.csv | X-IO-EXPORT-DIR]
 #   KIND: can_fd (vcan0, CAN FD) | can_classic (the hub on can0, legcald on can1: two SJA1000s on one bus) |
 #         hidraw | libusb (a USB gadget on dummy_udc, hidapi's hidraw or libusb backend) | uhid | local (the sim
 #         transport, for a run on any machine)
-# BIN_DIR holds legcal, legcald and legcal-hub-linux. Without RECORDING a simulated suit is recorded first (the
-# truth is then known and the error printed). Prints one line per run:
+# Without a recording a simulated suit is recorded first (the truth is then known and the error printed); a
+# directory is an x-io lower-body export, imported with `legcal import-xio`. Prints one line per run:
 #   LEGCAL-PLUGIN kind=K run=clean|faults outcome=O frames_per_s=F lost=N bad_crc=N ...
 set -euo pipefail
-bin="$1"
-kind="$2"
-recording="${3:-}"
+legcal="$1"
+legcald="$2"
+hub="$3"
+kind="$4"
+recording="${5:-}"
 dir="$(mktemp -d "${TMPDIR:-/tmp}/legcal_plugin_XXXXXX")"
 pids=()
 cleanup() {
@@ -68,14 +70,17 @@ log_level = debug
 EOF
 
 truth=()
-if [ -z "$recording" ]; then
+if [ -d "$recording" ]; then
+  "$legcal" import-xio "$recording" --out "$dir/xio.csv" >"$dir/import.txt" || fail "import-xio exited $?"
+  recording="$dir/xio.csv"
+elif [ -z "$recording" ]; then
   recording="$dir/suit.csv"
-  "$bin/legcal" simulate --type 0 --seed 5 --duration 40 --rate 100 --noise mems --out "$recording" \
+  "$legcal" simulate --type 0 --seed 5 --duration 40 --rate 100 --noise mems --out "$recording" \
     --truth "$dir/truth.json" >/dev/null || fail "simulate exited $?"
   truth=(--truth "$dir/truth.json")
 fi
 
-"$bin/legcald" --config "$dir/legcald.conf" >"$dir/legcald.log" 2>&1 &
+"$legcald" --config "$dir/legcald.conf" >"$dir/legcald.log" 2>&1 &
 pids+=($!)
 for _ in $(seq 100); do [ -S "$LEGCAL_SOCKET" ] && break; sleep 0.1; done
 [ -S "$LEGCAL_SOCKET" ] || fail "legcald did not create its socket"
@@ -84,7 +89,7 @@ hub_pid=0
 start_hub() {  # log-name [more hub options]
   local log="$1"
   shift
-  "$bin/legcal" replay "$recording" "${truth[@]}" --hub "$bin/legcal-hub-linux" "${hub_link[@]}" \
+  "$legcal" replay "$recording" "${truth[@]}" --hub "$hub" "${hub_link[@]}" \
     --serial "0x$serial" --nv "$dir/hub.nv" --time real --speed "$speed" --stats "$@" >"$dir/$log.log" 2>&1 &
   hub_pid=$!
   pids+=($hub_pid)
@@ -98,13 +103,14 @@ run() {  # name [fault options]
   local name="$1"
   shift
   start_hub "hub-$name" "$@"
-  "$bin/legcal" devices --wait-for 1 --timeout 60 >/dev/null || fail "$name: the device did not appear"
+  "$legcal" devices --wait-for 1 --timeout 60 >/dev/null || fail "$name: the device did not appear"
   local rc=0 t0 t1
   t0=$(date +%s.%N)
-  "$bin/legcal" calibrate --attach --device "$serial" --json --quiet >"$dir/$name.json" || rc=$?
+  # The recording ends (and the device with it) long before this: a hang here is a daemon that never gave up.
+  timeout 150 "$legcal" calibrate --attach --device "$serial" --json --quiet >"$dir/$name.json" || rc=$?
   t1=$(date +%s.%N)
   [ -s "$dir/$name.json" ] || fail "$name: calibrate printed nothing (exit $rc)"
-  "$bin/legcal" status --device "$serial" --json >"$dir/$name.status.json" || fail "$name: status exited $?"
+  "$legcal" status --device "$serial" --json >"$dir/$name.status.json" || fail "$name: status exited $?"
   stop_hub
   local outcome
   outcome="$(json_get "$dir/$name.json" 'j["outcome"]["outcome"]')"
@@ -120,7 +126,7 @@ run() {  # name [fault options]
     json_get "$dir/$name.json" 'j["outcome"]["record"]["record_hex"]' >"$dir/$name.pushed"
     if [ ${#truth[@]} -gt 0 ]; then
       json_get "$dir/$name.json" 'json.dumps(j["outcome"]["result"])' >"$dir/$name.result.json"
-      "$bin/legcal" compare "$dir/$name.result.json" "$dir/truth.json" | grep 'RMSE' || true
+      "$legcal" compare "$dir/$name.result.json" "$dir/truth.json" | grep 'RMSE' || true
     fi
   else
     [ "$rc" -ne 0 ] || fail "$name: outcome $outcome but exit 0"
@@ -139,7 +145,7 @@ faults="drop=0.003,corrupt=0.003,dup=0.005,reorder=0.005,stall=2:0.5,disconnect=
 [ "$can" -eq 1 ] && faults+=",bus-off=6:0.3"
 faults="${LEGCAL_PLUGIN_FAULTS:-$faults}"
 run faults --fault "$faults" --fault-seed 7
-"$bin/legcal" devices >/dev/null || fail "legcald is gone after the faults"
+"$legcal" devices >/dev/null || fail "legcald is gone after the faults"
 
 # 3. A fresh boot of the device on the same NV: what it holds is what the daemon last called verified.
 if [ "$LAST_OUTCOME" = verified ]; then
@@ -148,10 +154,10 @@ else
   expect="$(cat "$dir/clean.pushed")"
 fi
 start_hub hub-readback
-"$bin/legcal" devices --wait-for 1 --timeout 60 >/dev/null || fail "read-back: the device did not appear"
+"$legcal" devices --wait-for 1 --timeout 60 >/dev/null || fail "read-back: the device did not appear"
 held=""
 for _ in $(seq 100); do
-  "$bin/legcal" show --device "$serial" --json >"$dir/show.json" 2>/dev/null || true
+  "$legcal" show --device "$serial" --json >"$dir/show.json" 2>/dev/null || true
   held="$(json_get "$dir/show.json" 'j["show"]["current"]["record_hex"]' 2>/dev/null || true)"
   [ -n "$held" ] && [ "$held" != None ] && break
   sleep 0.1

@@ -303,7 +303,13 @@ class ReplayImus {
     return r;
   }
   [[nodiscard]] std::array<fw::Imu*, 3> imus() noexcept { return {imus_[0].get(), imus_[1].get(), imus_[2].get()}; }
+  /// True once hub time has reached the last sample's instant (the board checks after each tick, so that sample
+  /// has gone out).
+  [[nodiscard]] bool finished(std::uint64_t t_us) const noexcept {
+    return t_us >= origin_us_ + static_cast<std::uint64_t>(rec_->count() - 1U) * 1000000ULL / rec_->rate_hz();
+  }
   void rewind(std::uint64_t origin_us) noexcept {
+    origin_us_ = origin_us;
     for (auto& i : imus_) {
       i->rewind(origin_us);
     }
@@ -329,6 +335,7 @@ class ReplayImus {
   std::unique_ptr<fw::ReplayRecording> rec_;
   std::array<std::unique_ptr<fw::ReplayImu>, 3> imus_;
   std::string path_;
+  std::uint64_t origin_us_ = 0;
 };
 
 struct LinuxOptions {
@@ -419,6 +426,9 @@ int run(const boards::HubOptions& hub, const boards::EmulatorOptions& emu, const
       e->on_time(t_us);
     }
   };
+  // The recording's last sample is not held for ever: a frozen sample with a non-zero rate is motion no body makes,
+  // and a host that calibrated on it would solve garbage. At the end of the recording the device goes away.
+  hooks.finished = [r](std::uint64_t t_us) { return r != nullptr && r->finished(t_us); };
   hooks.print_stats = [e]() {
     if (e != nullptr) {
       e->print_stats(kName);
@@ -463,8 +473,8 @@ int main(int argc, char** argv) {
   gadget->excludes(hid_socket)->excludes(can_socket)->excludes(uhid);
   uhid->excludes(hid_socket)->excludes(can_socket);
   app.add_option("--replay", lo.replay,
-                 "Replay this hub window (tests/target/make_hub_window.py format) as the IMUs; default: emulated "
-                 "ICM-20948s on a simulated wearer")
+                 "Replay this hub window (tests/target/make_hub_window.py format, or `legcal replay FILE`) as the IMUs; "
+                 "the board stops at its end. Default: emulated ICM-20948s on a simulated wearer")
       ->check(CLI::ExistingFile);
   boards::add_hub_options(app, hub);
   boards::add_emulator_options(app, emu);

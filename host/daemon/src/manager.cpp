@@ -127,6 +127,13 @@ void DeviceManager::scan_loop() {
     if (stop_.load()) {
       break;
     }
+    if ((fds[0].revents & POLLIN) != 0) {
+      // A finished connection pokes the pipe to be reaped now; left unread it would keep poll() from ever
+      // sleeping again (legcald spun a core after the first device went away).
+      char buf[64];
+      while (::read(wake_pipe_[0], buf, sizeof buf) > 0) {
+      }
+    }
     for (const auto& s : sources_) {
       s->drain();
     }

@@ -810,7 +810,7 @@ void Session::on_solved_locked(SolveOutput out, std::uint64_t now_us) {
                   "excitation stayed below the target for max_window_s (hip %.2f, knee %.2f < %.2f): not pushed",
                   op_excitation_.hip.score, op_excitation_.knee.score, config_.excitation_target);
     unpushed_ = make_record(solved_->result, gen + 1, created);
-    finish_locked(OpState::kDone, "solved", text, now_us);
+    finish_locked(OpState::kDone, "low_excitation", text, now_us);
     return;
   }
   begin_push_locked(make_record(solved_->result, gen + 1, created), now_us);

@@ -540,7 +540,7 @@ int HubRunner::run(const RunSettings& settings) {
         (void)recal_->run_pending();
         continue;  // the next tick hands the result over at the same instant
       }
-      if (now >= end_us) {
+      if (now >= end_us || (hooks_.finished && hooks_.finished(now))) {
         break;
       }
       if (port_.fault_holds_time()) {
@@ -564,7 +564,7 @@ int HubRunner::run(const RunSettings& settings) {
       }
       clock_.advance_to(hub_->next_sample_us());
     } else {
-      if (now >= end_us) {
+      if (now >= end_us || (hooks_.finished && hooks_.finished(now))) {
         break;
       }
       const std::uint64_t next = hub_->next_sample_us();
@@ -579,7 +579,9 @@ int HubRunner::run(const RunSettings& settings) {
     worker.join();
   }
   std::fprintf(stderr, "%s: stopped at hub time %.3f s (%s)\n", name, static_cast<double>(clock_.now_us()) * 1e-6,
-               stop_requested() ? "signal" : "duration reached");
+               stop_requested()                                       ? "signal"
+               : hooks_.finished && hooks_.finished(clock_.now_us()) ? "end of the recording"
+                                                                      : "duration reached");
   if (settings.print_stats) {
     print_stats(settings);
   }

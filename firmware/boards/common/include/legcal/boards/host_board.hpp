@@ -246,6 +246,7 @@ class HubRunner {
     std::function<void(fw::Hub&)> on_start;      ///< after every Hub::start() (e.g. rewind a replay)
     std::function<void(std::uint64_t)> on_time;  ///< after every tick, with the hub time (fault schedules)
     std::function<void()> print_stats;           ///< extra lines for --stats (driver counters)
+    std::function<bool(std::uint64_t)> finished;  ///< true at a hub time the board should stop (end of a replay)
   };
 
   HubRunner(HostClock& clock, const std::array<fw::Imu*, kImuCount>& imus, LinkPort& port, hal::NvStorage& nv,
