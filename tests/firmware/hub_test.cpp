@@ -263,6 +263,55 @@ TEST_F(Bench, LateTickSkipsInstantsOnTheGridAndSaysSo) {
   EXPECT_TRUE(saw_overrun_flag);
 }
 
+/// Yaw of a streamed quaternion that rotates about z only.
+double yaw_of(const proto::SampleFrame& f, std::size_t imu) {
+  const auto& q = f.imu[imu].quat_wxyz;
+  return 2.0 * std::atan2(static_cast<double>(q[3]), static_cast<double>(q[0]));
+}
+
+TEST_F(Bench, AShortSkipIsBridgedInTheFusionAndALongOneRestartsIt) {
+  // Spinning about the vertical at 1 rad/s, no magnetometer: the 6D yaw is the integral of the rate.
+  for (ScriptedImu* i : {&imu_a, &imu_b, &imu_c}) {
+    i->source = [](std::uint64_t) {
+      fw::ImuReading r;
+      r.acc_mps2 = {0.0F, 0.0F, 9.81F};
+      r.gyr_rad_s = {0.0F, 0.0F, 1.0F};
+      return r;
+    };
+  }
+  make_hub();
+  (void)command(proto::StartStream{});
+  run_for(3'000'000);  // past the filter's start-up, so that its output is flagged valid
+  auto frames = only(drain(), MsgId::kSampleFrame);
+  ASSERT_FALSE(frames.empty());
+  ASSERT_NE(frames.back().as<proto::SampleFrame>().imu[0].flags & proto::kImuFusionValid, 0);
+  const auto a = frames.back().as<proto::SampleFrame>();
+  clock.t_us = hub->next_sample_us() + 35'000;  // three instants skipped
+  hub->tick();
+  run_for(20'000);
+  frames = only(drain(), MsgId::kSampleFrame);
+  ASSERT_GE(frames.size(), 2U);
+  const auto b = frames[0].as<proto::SampleFrame>();
+  ASSERT_EQ(b.sample_seq - a.sample_seq, 4U);
+  ASSERT_NE(b.hub_flags & proto::kHubSampleOverrun, 0);
+  // Four periods of rotation between the two frames, as if no instant had been skipped (one period without it).
+  double d = yaw_of(b, 0) - yaw_of(a, 0);
+  d = std::remainder(d, 2.0 * 3.14159265358979);
+  EXPECT_NEAR(d, 0.04, 0.004);
+  EXPECT_NE(b.imu[0].flags & proto::kImuFusionValid, 0);
+
+  // Half a second lost: the orientation is unknown, and the filter says so until it has settled again.
+  clock.t_us = hub->next_sample_us() + 500'000;
+  hub->tick();
+  frames = only(drain(), MsgId::kSampleFrame);
+  ASSERT_EQ(frames.size(), 1U);
+  EXPECT_EQ(frames[0].as<proto::SampleFrame>().imu[0].flags & proto::kImuFusionValid, 0);
+  run_for(3'000'000);
+  frames = only(drain(), MsgId::kSampleFrame);
+  ASSERT_FALSE(frames.empty());
+  EXPECT_NE(frames.back().as<proto::SampleFrame>().imu[0].flags & proto::kImuFusionValid, 0);
+}
+
 proto::LeverArms some_record() {
   proto::LeverArms r;
   r.generation = 7;

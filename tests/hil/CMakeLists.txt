@@ -2,9 +2,17 @@
 # runs inside the QEMU guest that tests/hil/run.sh boots (it reaches the binary over the host's / shared read
 # only); on a host without vcan/uhid/gadget support every case skips. The hil.* tests boot one guest per path.
 find_package(Threads REQUIRED)
-add_executable(legcal_hil_tests can_vcan_test.cpp can_sja1000_test.cpp usb_gadget_test.cpp uhid_test.cpp)
+add_executable(legcal_hil_tests can_vcan_test.cpp can_sja1000_test.cpp usb_gadget_test.cpp uhid_test.cpp
+                                plugin_test.cpp)
 target_link_libraries(legcal_hil_tests PRIVATE legcal_hal_linux legcal::common GTest::gtest_main Threads::Threads
                       legcal_warnings)
+# The plug-in cases run legcald, legcal and the replay fake in the guest (tests/hil/plugin.sh).
+add_dependencies(legcal_hil_tests legcal legcald legcal-hub-linux)
+target_compile_definitions(
+  legcal_hil_tests
+  PRIVATE LEGCAL_HIL_PLUGIN_SH="${CMAKE_CURRENT_SOURCE_DIR}/plugin.sh" LEGCAL_CLI_EXE="$<TARGET_FILE:legcal>"
+          LEGCALD_EXE="$<TARGET_FILE:legcald>" LEGCAL_HUB_LINUX_EXE="$<TARGET_FILE:legcal-hub-linux>"
+          LEGCAL_XIO_DIR="${PROJECT_SOURCE_DIR}/tests/data/xio-lower-body")
 
 foreach(t IN ITEMS can_fd_vcan can_sja1000 usb_gadget uhid)
   add_test(NAME hil.${t} COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/run.sh --bin $<TARGET_FILE:legcal_hil_tests>

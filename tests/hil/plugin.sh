@@ -56,7 +56,7 @@ case "$kind" in
 esac
 sim_dir=off
 [ "$kind" = local ] && sim_dir="$dir/sim"
-mkdir -p "$dir/sim" "$dir/state"
+mkdir -p "$dir/sim" "$dir/state" "$dir/state2"
 cat >"$dir/legcald.conf" <<EOF
 control_socket = $LEGCAL_SOCKET
 state_dir = $dir/state
@@ -80,10 +80,16 @@ elif [ -z "$recording" ]; then
   truth=(--truth "$dir/truth.json")
 fi
 
-"$legcald" --config "$dir/legcald.conf" >"$dir/legcald.log" 2>&1 &
-pids+=($!)
-for _ in $(seq 100); do [ -S "$LEGCAL_SOCKET" ] && break; sleep 0.1; done
-[ -S "$LEGCAL_SOCKET" ] || fail "legcald did not create its socket"
+daemon_pid=0
+start_daemon() {
+  rm -f "$LEGCAL_SOCKET"
+  "$legcald" --config "$dir/legcald.conf" >>"$dir/legcald.log" 2>&1 &
+  daemon_pid=$!
+  pids+=($daemon_pid)
+  for _ in $(seq 100); do [ -S "$LEGCAL_SOCKET" ] && break; sleep 0.1; done
+  [ -S "$LEGCAL_SOCKET" ] || fail "legcald did not create its socket"
+}
+start_daemon
 
 hub_pid=0
 start_hub() {  # log-name [more hub options]
@@ -99,15 +105,18 @@ stop_hub() {
   wait "$hub_pid" 2>/dev/null || true
 }
 
-run() {  # name [fault options]
-  local name="$1"
-  shift
+run() {  # name attach|new [fault options]
+  local name="$1" how="$2"
+  shift 2
   start_hub "hub-$name" "$@"
   "$legcal" devices --wait-for 1 --timeout 60 >/dev/null || fail "$name: the device did not appear"
-  local rc=0 t0 t1
+  local rc=0 t0 t1 attach=()
+  # The first run is the plug-in calibration legcald starts by itself; later ones ask for a new window (on CAN the
+  # daemon may not have noticed that the previous device went, so following "the last operation" could be stale).
+  [ "$how" = attach ] && attach=(--attach)
   t0=$(date +%s.%N)
   # The recording ends (and the device with it) long before this: a hang here is a daemon that never gave up.
-  timeout 150 "$legcal" calibrate --attach --device "$serial" --json --quiet >"$dir/$name.json" || rc=$?
+  timeout 150 "$legcal" calibrate "${attach[@]}" --device "$serial" --json --quiet >"$dir/$name.json" || rc=$?
   t1=$(date +%s.%N)
   [ -s "$dir/$name.json" ] || fail "$name: calibrate printed nothing (exit $rc)"
   "$legcal" status --device "$serial" --json >"$dir/$name.status.json" || fail "$name: status exited $?"
@@ -137,22 +146,27 @@ run() {  # name [fault options]
 }
 
 # 1. Clean: must verify.
-run clean
+run clean attach
 [ "$LAST_OUTCOME" = verified ] || fail "clean run: outcome $LAST_OUTCOME: $(cat "$dir/clean.json")"
 
 # 2. Faults on the device's link. The daemon must live through them and tell the truth about the push.
 faults="drop=0.003,corrupt=0.003,dup=0.005,reorder=0.005,stall=2:0.5,disconnect=4:1"
 [ "$can" -eq 1 ] && faults+=",bus-off=6:0.3"
 faults="${LEGCAL_PLUGIN_FAULTS:-$faults}"
-run faults --fault "$faults" --fault-seed 7
+run faults new --fault "$faults" --fault-seed 7
 "$legcal" devices >/dev/null || fail "legcald is gone after the faults"
 
-# 3. A fresh boot of the device on the same NV: what it holds is what the daemon last called verified.
+# 3. A fresh boot of the device on the same NV, read by a fresh legcald with an empty state directory (nothing
+# cached): what the device holds is what the daemon last called verified.
 if [ "$LAST_OUTCOME" = verified ]; then
   expect="$(cat "$dir/faults.pushed")"
 else
   expect="$(cat "$dir/clean.pushed")"
 fi
+kill -TERM "$daemon_pid"
+wait "$daemon_pid" 2>/dev/null || true
+sed -i "s|^state_dir = .*|state_dir = $dir/state2|" "$dir/legcald.conf"
+start_daemon
 start_hub hub-readback
 "$legcal" devices --wait-for 1 --timeout 60 >/dev/null || fail "read-back: the device did not appear"
 held=""

@@ -7,7 +7,7 @@
 #
 # --bin: the guest-side GoogleTest binary (default build/debug/tests/hil/legcal_hil_tests); it runs from the
 # host's / shared read-only over 9p, so it and its libraries must live on this machine's file system.
-# --cache: kernel and initramfs cache (default build/hil). LEGCAL_HIL_TIMEOUT: seconds before QEMU is killed (120).
+# --cache: kernel and initramfs cache (default build/hil). LEGCAL_HIL_TIMEOUT: seconds before QEMU is killed (240).
 set -euo pipefail
 
 HERE="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
@@ -59,7 +59,7 @@ trap 'rm -f "$log"' EXIT
 start=$(date +%s.%N)
 rc=0
 # -smp 1: with two vCPUs hidapi-libusb reads returned early in ~10 % of runs (../shared/notes/qemu-hil.md).
-timeout --kill-after=5 "${LEGCAL_HIL_TIMEOUT:-120}" \
+timeout --kill-after=5 "${LEGCAL_HIL_TIMEOUT:-240}" \
   qemu-system-x86_64 -M pc -accel tcg -m 512 -smp 1 -nodefaults -display none -serial stdio -no-reboot \
   -device isa-debug-exit,iobase=0xf4,iosize=0x04 \
   -virtfs local,path=/,mount_tag=hostroot,security_model=none,readonly=on,multidevs=remap \
@@ -71,7 +71,7 @@ result="$(sed -n 's/.*LEGCAL-HIL-RESULT test=[^ ]* rc=\([0-9]*\).*/\1/p' "$log" 
 wall="$(awk "BEGIN { printf \"%.1f\", $end - $start }")"
 echo "[hil] $test_name: qemu exit $rc, guest result ${result:-none}, ${wall} s wall"
 if [ "$rc" -eq 124 ] || [ "$rc" -eq 137 ]; then
-  echo "[hil] $test_name: QEMU killed after ${LEGCAL_HIL_TIMEOUT:-120} s" >&2
+  echo "[hil] $test_name: QEMU killed after ${LEGCAL_HIL_TIMEOUT:-240} s" >&2
   exit 1
 fi
 if [ -z "$result" ]; then

@@ -147,6 +147,7 @@ void Hub::tick() noexcept {
       stats_.overruns += static_cast<std::uint32_t>(missed);
       sample_seq_ += static_cast<std::uint32_t>(missed);
       next_sample_us_ += missed * period_us();
+      missed_instants_ = static_cast<std::uint32_t>(missed);
       pending_hub_flags_ |= proto::kHubSampleOverrun;
       event(proto::EventCode::kSampleOverrun, proto::kNoImu, proto::Severity::kWarning,
             static_cast<std::int32_t>(missed));
@@ -213,6 +214,19 @@ void Hub::sample() noexcept {
       flags |= proto::kImuMagValid;
     }
     if (s.filter) {
+      // The filters integrate at a fixed period: instants the loop missed would otherwise vanish from the
+      // orientation (a 0.5 s stall turned the streamed quaternions by whatever the body did meanwhile, for good in
+      // 6D heading). A short gap is bridged with this sample held through it; after a long one the filter starts
+      // again and says so through the fusion-valid flag.
+      if (missed_instants_ > kFusionCatchUpInstants) {
+        s.filter->reset();
+      } else {
+        for (std::uint32_t k = 0; k < missed_instants_; ++k) {
+          (void)(reading.mag_valid
+                     ? s.filter->update(vec(reading.gyr_rad_s), vec(reading.acc_mps2), vec(reading.mag_ut))
+                     : s.filter->update(vec(reading.gyr_rad_s), vec(reading.acc_mps2)));
+        }
+      }
       const auto u = reading.mag_valid ? s.filter->update(vec(reading.gyr_rad_s), vec(reading.acc_mps2),
                                                           vec(reading.mag_ut))
                                        : s.filter->update(vec(reading.gyr_rad_s), vec(reading.acc_mps2));
@@ -236,6 +250,7 @@ void Hub::sample() noexcept {
     kin.imu[i].acc_mps2 = vec(reading.acc_mps2);
     kin.imu[i].gyr_rad_s = vec(reading.gyr_rad_s);
   }
+  missed_instants_ = 0;
   ++stats_.samples;
   frame.hub_flags = pending_hub_flags_;
   pending_hub_flags_ = 0;

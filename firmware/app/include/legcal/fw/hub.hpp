@@ -125,6 +125,10 @@ class Hub final : public PacketSink {
   std::uint64_t next_sample_us_ = 0;
   std::uint32_t sample_seq_ = 0;
   std::uint8_t pending_hub_flags_ = 0;  ///< one-shot flags for the next SampleFrame (overrun)
+  std::uint32_t missed_instants_ = 0;   ///< sample instants skipped just before the next sample (fusion catch-up)
+  /// A gap up to this many instants is bridged by holding the next sample through it in the fusion; a longer one
+  /// restarts the filters (their orientation is unknown after it, and must not be streamed as valid).
+  static constexpr std::uint32_t kFusionCatchUpInstants = 5;
   bool streaming_ = false;
   bool time_synced_ = false;
   bool reset_requested_ = false;

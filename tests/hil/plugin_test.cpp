@@ -1,0 +1,56 @@
+// Each HIL path as a full plug-in calibration through legcald (tests/hil/plugin.sh): the replay fake, i.e. the
+// firmware's linux board playing a recording, on the kernel's CAN / USB gadget / uhid stack; legcald finding it
+// through SocketCAN or hidapi (hidraw and libusb backends); push, Ack and read-back; then the same under link faults
+// and a fresh boot of the device to check what it holds. The suites' names put each case in its path's guest boot
+// (tests/hil/init selects HilVcan*, HilSja1000*, HilUsbGadget*, HilUhid*).
+#include <gtest/gtest.h>
+
+#include <cstdlib>
+#include <string>
+
+#include <sys/wait.h>
+
+#include "hil_util.hpp"
+
+namespace {
+
+int plugin(const std::string& kind, const std::string& recording = "") {
+  const std::string cmd = std::string("bash ") + LEGCAL_HIL_PLUGIN_SH + " " + LEGCAL_CLI_EXE + " " + LEGCALD_EXE + " " +
+                          LEGCAL_HUB_LINUX_EXE + " " + kind + (recording.empty() ? "" : " '" + recording + "'");
+  const int status = std::system(cmd.c_str());
+  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+}
+
+#define SKIP_OUTSIDE_GUEST()                                                  \
+  do {                                                                        \
+    if (!legcal::hil::in_guest()) {                                           \
+      GTEST_SKIP() << "runs in the HIL guest (tests/hil/run.sh) only";        \
+    }                                                                         \
+  } while (0)
+
+TEST(HilVcanPlugin, CanFdPlugInCalibrationThroughLegcald) {
+  SKIP_OUTSIDE_GUEST();
+  EXPECT_EQ(plugin("can_fd"), 0);
+}
+
+TEST(HilSja1000Plugin, ClassicCanPlugInCalibrationThroughLegcald) {
+  SKIP_OUTSIDE_GUEST();
+  EXPECT_EQ(plugin("can_classic"), 0);
+}
+
+TEST(HilUsbGadgetPlugin, XioRecordingThroughHidapiHidraw) {
+  SKIP_OUTSIDE_GUEST();
+  EXPECT_EQ(plugin("hidraw", LEGCAL_XIO_DIR), 0);
+}
+
+TEST(HilUsbGadgetPlugin, XioRecordingThroughHidapiLibusb) {
+  SKIP_OUTSIDE_GUEST();
+  EXPECT_EQ(plugin("libusb", LEGCAL_XIO_DIR), 0);
+}
+
+TEST(HilUhidPlugin, UhidPlugInCalibrationThroughLegcald) {
+  SKIP_OUTSIDE_GUEST();
+  EXPECT_EQ(plugin("uhid"), 0);
+}
+
+}  // namespace
