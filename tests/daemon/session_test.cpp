@@ -262,6 +262,32 @@ TEST_F(SessionTest, MaxWindowBelowTheExcitationTargetIsSolvedButNotPushedUntilAs
   EXPECT_EQ(state(), "pushing");
 }
 
+TEST_F(SessionTest, ASilentStreamIsAskedForAgainAndTheWindowStartsOver) {
+  connect();
+  feed(0, 50);
+  EXPECT_EQ(session->status()["operation"]["frames"], 50);
+  tick(1'000'000);  // quiet for 1 s: still streaming
+  EXPECT_TRUE(link.sent.empty());
+  tick(600'000);  // 1.6 s: a rebooted or swapped hub on CAN looks like this
+  link::Packet get = link.take();
+  EXPECT_EQ(get.id, proto::MsgId::kGetLeverArms);
+  session->on_packet(hub_packet(proto::LeverArms{}), now);
+  session->on_packet(hub_packet(proto::Ack{proto::MsgId::kGetLeverArms, get.seq, 0}), now);
+  tick();
+  link::Packet start = link.take();
+  EXPECT_EQ(start.id, proto::MsgId::kStartStream);
+  const auto st = session->status();
+  EXPECT_EQ(st["ingest"]["stream_restarts"], 1);
+  EXPECT_FALSE(st["streaming"].get<bool>());
+  EXPECT_EQ(st["operation"]["frames"], 0);
+  EXPECT_EQ(st["operation"]["last_restart_reason"], "stream went silent");
+  // The new hub's clock starts again from zero: accepted as a fresh stream, not as a time jump.
+  session->on_packet(hub_packet(proto::Ack{proto::MsgId::kStartStream, start.seq, 0}), now);
+  feed(0, 10, 0);
+  EXPECT_EQ(session->status()["operation"]["frames"], 10);
+  EXPECT_EQ(session->status()["ingest"]["time_jumps"], 0);
+}
+
 TEST_F(SessionTest, PushAckAndReadBackVerify) {
   connect();
   fill_and_solve();

@@ -49,8 +49,9 @@ case "$kind" in
   can_fd) hub_link=(--can vcan0 --can-fd); daemon_link=$'usb = false\ncan_interfaces = vcan0\ncan_fd = true'; can=1 ;;
   # 1 Mbit/s classic CAN carries one 100 Hz suit (about 2,600 frames/s), not two: real time.
   can_classic) hub_link=(--can can0); daemon_link=$'usb = false\ncan_interfaces = can1\ncan_fd = false'; can=1; speed=1 ;;
-  hidraw | libusb) hub_link=(--usb-gadget auto); daemon_link=$'usb = true\nhid_backend = '"$kind" ;;
-  uhid) hub_link=(--uhid); daemon_link=$'usb = true\nhid_backend = hidraw' ;;
+  # The guest's one emulated CPU runs the hub, legcald and the kernel's USB or uhid stack: real time.
+  hidraw | libusb) hub_link=(--usb-gadget auto); daemon_link=$'usb = true\nhid_backend = '"$kind"; speed=1 ;;
+  uhid) hub_link=(--uhid); daemon_link=$'usb = true\nhid_backend = hidraw'; speed=1 ;;
   local) hub_link=(--hid-socket "$dir/sim/suit.hid.sock"); daemon_link="usb = false" ;;
   *) fail "unknown kind" ;;
 esac
@@ -150,8 +151,9 @@ run clean attach
 [ "$LAST_OUTCOME" = verified ] || fail "clean run: outcome $LAST_OUTCOME: $(cat "$dir/clean.json")"
 
 # 2. Faults on the device's link. The daemon must live through them and tell the truth about the push.
-faults="drop=0.003,corrupt=0.003,dup=0.005,reorder=0.005,stall=2:0.5,disconnect=4:1"
-[ "$can" -eq 1 ] && faults+=",bus-off=6:0.3"
+# Early in the recording, so that a full window fits after them even in the 18.6 s x-io one.
+faults="drop=0.003,corrupt=0.003,dup=0.005,reorder=0.005,stall=1.5:0.3,disconnect=3:0.5"
+[ "$can" -eq 1 ] && faults+=",bus-off=4.5:0.3"
 faults="${LEGCAL_PLUGIN_FAULTS:-$faults}"
 run faults new --fault "$faults" --fault-seed 7
 "$legcal" devices >/dev/null || fail "legcald is gone after the faults"

@@ -425,6 +425,23 @@ void Session::tick(std::uint64_t now_us) {
   if (link_ == nullptr) {
     return;
   }
+  // A link without a notion of connection (CAN) does not say when the hub rebooted or was swapped: a stream that
+  // goes silent is asked for again (the record re-read first, it may have changed), and the window starts over.
+  constexpr std::uint64_t kStreamSilenceUs = 1500000;
+  if (streaming_ && last_stream_rx_us_ != 0 && now_us > last_stream_rx_us_ + kStreamSilenceUs) {
+    streaming_ = false;
+    ++stream_restarts_;
+    link_error_ = "stream silent for 1.5 s: asking for it again";
+    queue_.push_back(Purpose::kReadRecord);
+    queue_.push_back(Purpose::kStartStream);
+    sample_seq_.reset();
+    have_last_sample_ = false;
+    clock_.reset();
+    if (op_state_ == OpState::kCollecting) {
+      restart_window_locked("stream went silent");
+    }
+    changed_locked();
+  }
   if (!streaming_ && start_stream_retry_us_ != 0 && now_us >= start_stream_retry_us_) {
     start_stream_retry_us_ = 0;
     queue_.push_back(Purpose::kStartStream);
@@ -464,6 +481,7 @@ void Session::on_packet(const link::Packet& p, std::uint64_t now_us) {
         ++bad_messages_;
         return;
       }
+      last_stream_rx_us_ = now_us;
       on_sample_locked(*s, now_us);
       return;
     }
@@ -548,6 +566,7 @@ void Session::complete_locked(Answer a, const proto::Ack* ack, const proto::Nack
     case Purpose::kStartStream:
       if (a == Answer::kAck) {
         streaming_ = true;
+        last_stream_rx_us_ = now_us;
       } else {
         start_stream_retry_us_ = now_us + 1000000ULL;
         link_error_ = a == Answer::kNack ? std::string("StartStream nacked: ") + nack_text(nack->reason)
@@ -1037,7 +1056,8 @@ ordered_json Session::status() const {
   j["ingest"] = {
       {"samples", samples_},           {"lost", lost_samples_},           {"interpolated", interpolated_samples_},
       {"time_jumps", time_jumps_},     {"late", late_samples_},           {"unusable", unusable_samples_},
-      {"bad_messages", bad_messages_}, {"stray_answers", stray_answers_}, {"events", events_}};
+      {"bad_messages", bad_messages_}, {"stray_answers", stray_answers_}, {"events", events_},
+      {"stream_restarts", stream_restarts_}};
   j["link_stats"] = {{"packets_rx", link_stats_.packets_rx},
                      {"packets_tx", link_stats_.packets_tx},
                      {"units_rx", link_stats_.units_rx},

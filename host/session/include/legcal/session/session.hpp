@@ -189,6 +189,8 @@ class Session {
   std::vector<std::uint8_t> received_record_bytes_;
   std::uint64_t next_time_sync_us_ = 0;
   std::uint64_t start_stream_retry_us_ = 0;
+  std::uint64_t last_stream_rx_us_ = 0;  ///< host time of the last SampleFrame (or of the StartStream Ack)
+  std::uint32_t stream_restarts_ = 0;    ///< times the stream went silent and StartStream was sent again
 
   // Ingest.
   proto::SeqTracker<std::uint32_t> sample_seq_{};
