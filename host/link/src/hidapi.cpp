@@ -1,5 +1,6 @@
 #include "legcal/link/hidapi.hpp"
 
+#include <atomic>
 #include <cstring>
 #include <mutex>
 
@@ -39,7 +40,8 @@ Loaded load(HidBackend backend) {
     return l;
   }
   HidApi& a = l.api;
-  const bool ok = bind(h, "hid_init", &a.init, &l.error) && bind(h, "hid_enumerate", &a.enumerate, &l.error) &&
+  const bool ok = bind(h, "hid_init", &a.init, &l.error) && bind(h, "hid_exit", &a.exit, &l.error) &&
+                  bind(h, "hid_enumerate", &a.enumerate, &l.error) &&
                   bind(h, "hid_free_enumeration", &a.free_enumeration, &l.error) &&
                   bind(h, "hid_open_path", &a.open_path, &l.error) && bind(h, "hid_write", &a.write, &l.error) &&
                   bind(h, "hid_read_timeout", &a.read_timeout, &l.error) && bind(h, "hid_close", &a.close, &l.error) &&
@@ -62,13 +64,25 @@ std::string narrow(const wchar_t* w) {
   return s;
 }
 
+/// hidapi devices open in this process, per backend, and the lock that keeps an open from racing a re-init (see
+/// enumerate_hid).
+std::atomic<int> g_open_devices[2] = {0, 0};
+std::mutex g_reinit;
+int backend_index(HidBackend b) { return b == HidBackend::kHidraw ? 0 : 1; }
+
 class HidapiTransport final : public ReportTransport {
  public:
   HidapiTransport(const HidApi* api, HidBackend backend, std::string path)
       : api_(api), backend_(backend), path_(std::move(path)) {}
   ~HidapiTransport() override { close(); }
   Expected<void, LinkFailure> open() override {
-    dev_ = api_->open_path(path_.c_str());
+    {
+      const std::lock_guard<std::mutex> lock(g_reinit);
+      dev_ = api_->open_path(path_.c_str());
+      if (dev_ != nullptr) {
+        ++g_open_devices[backend_index(backend_)];
+      }
+    }
     if (dev_ == nullptr) {
       return fail(LinkError::kOpenFailed, "hid_open_path '" + path_ + "' failed: " + narrow(api_->error(nullptr)) +
                                               " (permission? see host/daemon/dist/70-legcal.rules)");
@@ -79,6 +93,7 @@ class HidapiTransport final : public ReportTransport {
     if (dev_ != nullptr) {
       api_->close(dev_);
       dev_ = nullptr;
+      --g_open_devices[backend_index(backend_)];
     }
   }
   bool is_open() const noexcept override { return dev_ != nullptr; }
@@ -131,6 +146,14 @@ Expected<std::vector<HidDeviceEntry>, LinkFailure> enumerate_hid(HidBackend back
   const auto api = load_hidapi(backend);
   if (!api) {
     return make_unexpected(api.error());
+  }
+  const std::lock_guard<std::mutex> lock(g_reinit);
+  if (backend == HidBackend::kLibusb && g_open_devices[1].load() == 0) {
+    // libusb keeps its device list from udev's hotplug events: on a host without udevd (a container, the HIL
+    // guest) a device plugged in after hid_init() is never listed. While nothing is open, a fresh context reads
+    // the bus again. (With a device open, a second one shows up only where udevd runs.)
+    (void)(*api)->exit();
+    (void)(*api)->init();
   }
   std::vector<HidDeviceEntry> out;
   hid_device_info* list = (*api)->enumerate(vid, pid);

@@ -17,6 +17,7 @@ namespace legcal::link {
 
 struct HidApi {
   int (*init)();
+  int (*exit)();
   hid_device_info* (*enumerate)(unsigned short, unsigned short);
   void (*free_enumeration)(hid_device_info*);
   hid_device_* (*open_path)(const char*);
