@@ -32,4 +32,4 @@ add_library(legcal_calib_float STATIC instances/calibrate_float.cpp)
 # libm after the archive, so the cross link resolves log1pf and friends (the image links with -lm once, early).
 target_link_libraries(legcal_calib_float PUBLIC legcal_common m PRIVATE legcal_embedded_warnings)
 target_compile_definitions(legcal_calib_float PRIVATE EIGEN_NO_MALLOC)
-legcal_no_debug_info(instances/calibrate_float.cpp)
+legcal_heavy_instantiation(instances/calibrate_float.cpp)

@@ -4,4 +4,4 @@ add_library(legcal_host_calib STATIC src/calibration.cpp src/pipeline_double.cpp
 target_include_directories(legcal_host_calib PUBLIC include)
 target_link_libraries(legcal_host_calib PUBLIC legcal::common legcal_calib_float legcal_host_io legcal_host_fusion nlohmann_json::nlohmann_json
                       PRIVATE legcal_warnings)
-legcal_no_debug_info(src/pipeline_double.cpp src/pipeline_float.cpp)
+legcal_heavy_instantiation(src/pipeline_double.cpp src/pipeline_float.cpp)

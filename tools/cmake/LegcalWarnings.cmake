@@ -16,3 +16,16 @@ function(legcal_no_debug_info)
   set_source_files_properties(${ARGN} DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR}
                               PROPERTIES COMPILE_OPTIONS "$<$<CONFIG:Debug>:-g0>")
 endfunction()
+
+# The whole-pipeline instantiations (calibrate<float>, the double pipeline) are also where AddressSanitizer costs
+# the most compile time in the sanitized debug build (about 40 % of those TUs' time). Their memory is fixed-size
+# Eigen objects on the stack, with no heap and no pointer arithmetic of ours, so they keep UndefinedBehaviorSanitizer
+# and drop only ASan's instrumentation; every caller around them is still instrumented.
+# legcal_heavy_instantiation(<source> ...) applies both this and legcal_no_debug_info.
+function(legcal_heavy_instantiation)
+  set(opts "$<$<CONFIG:Debug>:-g0>")
+  if(LEGCAL_SANITIZE)
+    list(APPEND opts "$<$<CONFIG:Debug>:-fno-sanitize=address>")
+  endif()
+  set_source_files_properties(${ARGN} DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR} PROPERTIES COMPILE_OPTIONS "${opts}")
+endfunction()
