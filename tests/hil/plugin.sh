@@ -49,9 +49,11 @@ case "$kind" in
   can_fd) hub_link=(--can vcan0 --can-fd); daemon_link=$'usb = false\ncan_interfaces = vcan0\ncan_fd = true'; can=1 ;;
   # 1 Mbit/s classic CAN carries one 100 Hz suit (about 2,600 frames/s), not two: real time.
   can_classic) hub_link=(--can can0); daemon_link=$'usb = false\ncan_interfaces = can1\ncan_fd = false'; can=1; speed=1 ;;
-  # The guest's one emulated CPU runs the hub, legcald and the kernel's USB or uhid stack: real time.
-  hidraw | libusb) hub_link=(--usb-gadget auto); daemon_link=$'usb = true\nhid_backend = '"$kind"; speed=1 ;;
-  uhid) hub_link=(--uhid); daemon_link=$'usb = true\nhid_backend = hidraw'; speed=1 ;;
+  # The guest's one emulated CPU runs the hub, legcald and the kernel's USB or uhid stack; with the sanitized
+  # debug build it could not keep a 100 Hz hub in real time (a quarter of the instants overran, and the 18.6 s x-io
+  # recording ended before a window was whole): hub time runs at half the wall clock here.
+  hidraw | libusb) hub_link=(--usb-gadget auto); daemon_link=$'usb = true\nhid_backend = '"$kind"; speed=0.5 ;;
+  uhid) hub_link=(--uhid); daemon_link=$'usb = true\nhid_backend = hidraw'; speed=0.5 ;;
   local) hub_link=(--hid-socket "$dir/sim/suit.hid.sock"); daemon_link="usb = false" ;;
   *) fail "unknown kind" ;;
 esac
@@ -65,7 +67,7 @@ sim_dir = $sim_dir
 $daemon_link
 can_probe_interval_ms = 500
 scan_interval_ms = 200
-window_s = 8
+window_s = 4
 max_window_s = 60
 log_level = debug
 EOF
