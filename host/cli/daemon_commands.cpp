@@ -188,7 +188,7 @@ int outcome_exit(const ordered_json& outcome) {
   if (o == "verified" || o == "solved") {
     return 0;
   }
-  if (o == "not_ok" || o == "solve_failed" || o == "low_excitation") {
+  if (o == "not_ok" || o == "solve_failed" || o == "low_excitation" || o == "out_of_bounds") {
     return kExitNotOk;
   }
   return o == "cancelled" ? kExitError : kExitPushFailed;

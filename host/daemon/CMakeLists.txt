@@ -2,7 +2,7 @@
 # the executable. The control client (for the CLI) is a separate small library.
 find_package(spdlog REQUIRED)
 
-add_library(legcal_daemon_core STATIC src/config.cpp src/manager.cpp src/server.cpp)
+add_library(legcal_daemon_core STATIC src/config.cpp src/manager.cpp src/request.cpp src/server.cpp)
 target_include_directories(legcal_daemon_core PUBLIC include)
 target_link_libraries(legcal_daemon_core PUBLIC legcal_host_session legcal_host_link legcal_control_client spdlog::spdlog PRIVATE legcal_warnings)
 target_precompile_headers(legcal_daemon_core PRIVATE <nlohmann/json.hpp> <spdlog/spdlog.h>)  # see host/cli

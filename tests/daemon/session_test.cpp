@@ -9,6 +9,9 @@
 #include <sstream>
 
 #include <gtest/gtest.h>
+#include <fcntl.h>
+#include <signal.h>
+#include <sys/wait.h>
 #include <unistd.h>
 
 #include "legcal/link/link.hpp"
@@ -74,7 +77,7 @@ class FakeSolver final : public Solver {
     o.result.result.lever.l_ma_m = Vec3<double>(0.10, -0.02, 0.05);
     o.result.result.lever.l_mb_m = Vec3<double>(-0.20, 0.01, 0.06);
     o.result.result.lever.l_nb_m = Vec3<double>(0.21, 0.00, 0.05);
-    o.result.result.lever.l_nc_m = Vec3<double>(-0.15, 0.02, 0.04);
+    o.result.result.lever.l_nc_m = lever_nc_m;
     o.result.result.std_m.l_nc_m = Vec3<double>(0.001, std::numeric_limits<double>::infinity(), 0.002);
     o.result.result.knee_axis_b = Vec3<double>(0, 1, 0);
     o.json = {{"status", calib::to_string(status)}};
@@ -84,6 +87,7 @@ class FakeSolver final : public Solver {
   bool pending = false;
   bool release = true;
   calib::CalibStatus status = calib::CalibStatus::kOk;
+  Vec3<double> lever_nc_m{-0.15, 0.02, 0.04};
 };
 
 proto::DeviceInfo test_info(std::uint16_t rate_hz = 100) {
@@ -416,6 +420,22 @@ TEST_F(SessionTest, NotOkResultIsNotPushed) {
   }
 }
 
+TEST_F(SessionTest, AResultOutsidePhysicalBoundsIsNotPushed) {
+  solver->lever_nc_m = Vec3<double>(-0.55, 0.30, 0.04);  // 0.63 m: not a shank
+  connect();
+  fill_and_solve();
+  EXPECT_EQ(state(), "failed");
+  EXPECT_EQ(outcome()["outcome"], "out_of_bounds");
+  EXPECT_NE(outcome()["message"].get<std::string>().find("l_nC"), std::string::npos);
+  tick(1000000);
+  for (const auto& p : link.sent) {
+    EXPECT_NE(p.id, proto::MsgId::kSetLeverArms);
+  }
+  EXPECT_EQ(session->status()["current"]["source"], "default");
+  std::string why;
+  EXPECT_EQ(session->push_latest(&why), 0U);
+}
+
 TEST_F(SessionTest, UnplugDuringPushFailsAndReplugStartsANewWindow) {
   connect();
   fill_and_solve();
@@ -454,6 +474,71 @@ TEST_F(SessionTest, SolveOnCommandAndTimeSync) {
 }
 
 // ---------------------------------------------------------------------------------------------------------------
+
+// A child process rewrites the history over and over, reporting each save that returned; it is killed with
+// SIGKILL at a different moment each round. The file must then hold a whole document: the last reported one, or
+// the one after it (renamed into place before the report got out), never a torn or empty file.
+TEST(HistoryStore, KillNineDuringAWriteLeavesTheLastCompleteDocument) {
+  TempDir dir;
+  const HistoryStore store(dir.path);
+  nlohmann::ordered_json doc;
+  doc["generation"] = 0;
+  doc["history"] = nlohmann::ordered_json::array();
+  for (int k = 0; k < 2000; ++k) {  // ~100 kB, so a kill often lands inside write()
+    doc["history"].push_back({{"op", k}, {"outcome", "verified"}, {"message", std::string(30, 'x')}});
+  }
+  std::string error;
+  ASSERT_TRUE(store.save(1, doc, &error)) << error;
+  std::int64_t reported = 0;
+  int next_was_in_place = 0;
+  constexpr int kRounds = 30;
+  for (int round = 0; round < kRounds; ++round) {
+    int fds[2];
+    ASSERT_EQ(::pipe(fds), 0);
+    const pid_t child = ::fork();
+    ASSERT_GE(child, 0);
+    if (child == 0) {
+      ::close(fds[0]);
+      nlohmann::ordered_json d = doc;
+      for (std::int64_t g = reported + 1;; ++g) {
+        d["generation"] = g;
+        std::string e;
+        if (!store.save(1, d, &e)) {
+          ::_exit(2);
+        }
+        if (::write(fds[1], &g, sizeof g) != static_cast<ssize_t>(sizeof g)) {
+          ::_exit(3);
+        }
+      }
+    }
+    ::close(fds[1]);
+    // 5 to 150 ms: a save is a 100 kB write plus an fsync, so the kills fall in every phase of it.
+    ::usleep(static_cast<useconds_t>(5000 + (round * 37000) % 145000));
+    ::kill(child, SIGKILL);
+    int status = 0;
+    ASSERT_EQ(::waitpid(child, &status, 0), child);
+    ASSERT_TRUE(WIFSIGNALED(status)) << "the writer stopped on its own (status " << status << ")";
+    std::int64_t g = 0;
+    while (::read(fds[0], &g, sizeof g) == static_cast<ssize_t>(sizeof g)) {
+      reported = g;
+    }
+    ::close(fds[0]);
+    std::string warning;
+    const auto back = store.load(1, &warning);
+    ASSERT_TRUE(warning.empty()) << "round " << round << ": " << warning;
+    ASSERT_TRUE(back.contains("generation")) << "round " << round;
+    const auto on_disk = back["generation"].get<std::int64_t>();
+    ASSERT_TRUE(on_disk == reported || on_disk == reported + 1)
+        << "round " << round << ": file has generation " << on_disk << ", last reported " << reported;
+    ASSERT_EQ(back["history"].size(), doc["history"].size()) << "round " << round;
+    next_was_in_place += on_disk == reported + 1 ? 1 : 0;
+    reported = on_disk;
+  }
+  EXPECT_GE(reported, 10) << "the writer hardly ran: the kills tested little";
+  std::printf("%d rounds, %lld saves, the save after the last report already in place in %d\n", kRounds,
+              static_cast<long long>(reported), next_was_in_place);
+  ASSERT_TRUE(store.save(1, doc, &error)) << "a save after the kills: " << error;
+}
 
 TEST(ClockSync, OffsetAndDriftFromRoundTrips) {
   ClockSync c;

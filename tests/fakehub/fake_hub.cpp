@@ -149,6 +149,8 @@ struct FakeHub::Impl {
           return;
         }
         stored.assign(p.payload.begin(), p.payload.begin() + proto::kLeverArmsSize);
+        stats.stored_generation.store(m->record.generation);
+        stats.sets_acked.fetch_add(1);
         ack(p.id, p.seq);
         return;
       }

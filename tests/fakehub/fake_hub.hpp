@@ -44,6 +44,8 @@ struct Stats {
   std::atomic<std::uint64_t> sets_received{0};
   std::atomic<std::uint64_t> connections{0};
   std::atomic<std::uint64_t> unplugs{0};
+  std::atomic<std::uint64_t> sets_acked{0};         ///< SetLeverArms stored and acknowledged
+  std::atomic<std::uint32_t> stored_generation{0};  ///< generation of the record it holds (0: none)
 };
 
 class FakeHub {

@@ -422,6 +422,60 @@ TEST_F(Bench, BadRecordCrcAndStorageFailureAreNackedAndKeepTheOldRecord) {
   EXPECT_EQ(hub->lever_arms().generation, 7U);
 }
 
+TEST_F(Bench, LeverArmsOutsidePhysicalBoundsAreNackedAndKeepTheOldRecord) {
+  store.record = some_record();
+  make_hub();
+  const int writes_before = store.writes;
+  struct Case {
+    const char* what;
+    void (*spoil)(proto::LeverArms*);
+    std::uint16_t detail;
+  };
+  const Case cases[] = {
+      {"l_mA 0.61 m", [](proto::LeverArms* r) { r->lever_m[0] = 0.61F; }, 1},
+      {"l_nC 0.6 m split over x and y plus a little",
+       [](proto::LeverArms* r) {
+         r->lever_m[9] = 0.43F;
+         r->lever_m[10] = 0.43F;
+         r->lever_m[11] = 0.0F;
+       },
+       4},
+      {"hip axis of length 2", [](proto::LeverArms* r) { r->hip_axis_B = {0.0F, 0.0F, 2.0F}; }, 5},
+      {"knee axis C of length 0.5", [](proto::LeverArms* r) { r->knee_axis_C = {0.5F, 0.0F, 0.0F}; }, 7},
+  };
+  std::uint32_t gen = 8;
+  for (const Case& c : cases) {
+    SCOPED_TRACE(c.what);
+    proto::SetLeverArms set;
+    set.record = some_record();
+    set.record.generation = gen++;
+    c.spoil(&set.record);
+    (void)command(set);
+    run_for(2000);
+    const auto got = drain();
+    ASSERT_EQ(got.size(), 1U);
+    ASSERT_EQ(got[0].id, MsgId::kNack);
+    EXPECT_EQ(got[0].as<proto::Nack>().reason, proto::NackReason::kOutOfRange);
+    EXPECT_EQ(got[0].as<proto::Nack>().detail, c.detail);
+    EXPECT_EQ(hub->lever_arms().generation, 7U);
+  }
+  EXPECT_EQ(store.writes, writes_before);  // nothing reached the flash
+  // Just inside the bound, and hand-pushed (no axes): stored.
+  proto::SetLeverArms set;
+  set.record = some_record();
+  set.record.generation = 20;
+  set.record.lever_m[0] = 0.599F;
+  set.record.lever_m[1] = 0.0F;
+  set.record.lever_m[2] = 0.0F;
+  set.record.hip_axis_B = {0.0F, 0.0F, 0.0F};
+  (void)command(set);
+  run_for(2000);
+  const auto got = drain();
+  ASSERT_EQ(got.size(), 1U);
+  EXPECT_EQ(got[0].id, MsgId::kAck);
+  EXPECT_EQ(hub->lever_arms().generation, 20U);
+}
+
 TEST_F(Bench, SetConfigValidatesAndChangesTheSamplePeriod) {
   make_hub();
   proto::SetConfig c;

@@ -1,6 +1,7 @@
 # libFuzzer targets, one per decoder (clang only: the `fuzz` preset). Each runs for a bounded time through
 # tests/fuzz/run_fuzz.sh, registered as a test of the debug build (tests/CMakeLists.txt).
-set(LEGCAL_FUZZ_TARGETS fuzz_hid_report fuzz_can_reassembly fuzz_recording_reader fuzz_csv_reader fuzz_local_transport)
+set(LEGCAL_FUZZ_TARGETS fuzz_hid_report fuzz_can_reassembly fuzz_recording_reader fuzz_csv_reader fuzz_local_transport
+    fuzz_control_request fuzz_daemon_config)
 add_custom_target(legcal_fuzzers)
 foreach(t IN LISTS LEGCAL_FUZZ_TARGETS)
   add_executable(${t} ${t}.cpp)
@@ -10,3 +11,14 @@ foreach(t IN LISTS LEGCAL_FUZZ_TARGETS)
 endforeach()
 # The local transport and the replay window are the hub side's: they need the sim port and the sensing headers.
 target_link_libraries(fuzz_local_transport PRIVATE legcal_hal_sim legcal_fw_sensing)
+# The daemon's parsers, compiled here from their sources: linking legcal_daemon_core would build the whole host
+# side (solver pipeline, sessions) with the fuzz flags for two small files. The config's types only need headers.
+find_package(nlohmann_json REQUIRED)
+set(_daemon ${PROJECT_SOURCE_DIR}/host/daemon)
+target_sources(fuzz_control_request PRIVATE ${_daemon}/src/request.cpp)
+target_include_directories(fuzz_control_request PRIVATE ${_daemon}/include)
+target_link_libraries(fuzz_control_request PRIVATE nlohmann_json::nlohmann_json)
+target_sources(fuzz_daemon_config PRIVATE ${_daemon}/src/config.cpp)
+target_include_directories(fuzz_daemon_config PRIVATE ${_daemon}/include ${PROJECT_SOURCE_DIR}/host/session/include
+                           ${PROJECT_SOURCE_DIR}/host/calib/include)
+target_link_libraries(fuzz_daemon_config PRIVATE legcal_control_client legcal_host_link nlohmann_json::nlohmann_json)

@@ -79,3 +79,26 @@ write("fuzz_csv_reader", "a_only", (f"# seed\n{header}\n0,0,0,9.81,0.1,0.2,0.3\n
 write("fuzz_csv_reader", "b_quat",
       (f"t,{quat}\n0,1,2,3,4,5,6,1,0,0,0\n0.5,1,2,3,4,5,6,0.70710678,0.70710678,0,0\n").encode())
 write("fuzz_csv_reader", "bad_row", (f"{header}\n0,0,0,9.81,0.1,0.2\n").encode())
+
+# Control API lines (host/daemon/README.md), valid and each kind of rejection, one per file.
+requests = {
+    "version": '{"cmd":"version"}',
+    "calibrate": '{"id":7,"cmd":"calibrate","device":"cafe0001","window_s":20,"push":true,"follow":true}',
+    "record": '{"id":"r1","cmd":"record","device":"cafe0001","duration_s":30}',
+    "push": '{"cmd":"push","device":"cafe0001","follow":false}',
+    "duplicate_key": '{"cmd":"status","cmd":"status"}',
+    "nested": '{"cmd":"show","device":{"a":[1,2,{"b":null}]}}',
+    "out_of_range": '{"cmd":"calibrate","window_s":1e400}',
+    "not_object": '[1,"cmd",true]',
+}
+for name, line in requests.items():
+    write("fuzz_control_request", name, (line + "\n").encode())
+
+# Config files: the shipped example, and one with every kind of value.
+with open(os.path.join(ROOT, "host/daemon/dist/legcald.conf"), "rb") as f:
+    write("fuzz_daemon_config", "dist_example", f.read())
+write("fuzz_daemon_config", "all_kinds",
+      b"# comment\ncontrol_socket = /tmp/x.sock\nsocket_mode = 0640\nusb_vid = 1209\ncan_interfaces = can0, vcan1\n"
+      b"can_fd = false\nwindow_s = 12.5\nmax_window_s = 40\nexcitation_target = 0.6\nhid_backend = libusb\n"
+      b"sim_dir = off\nlog_level = debug\nhistory_limit = 50\n")
+write("fuzz_daemon_config", "bad_line", b"usb = yes\nwindow_s = 700\nnot a key value\n")

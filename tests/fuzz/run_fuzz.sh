@@ -28,4 +28,7 @@ if [ "$rc" -ne 0 ]; then
   echo "$target: FAILED after ${execs:-?} executions (exit $rc)"
   exit 1
 fi
-echo "$target: ${execs:-?} executions in ${seconds} s, no finding"
+# libFuzzer's last status line: cov = coverage points (edges) reached, ft = features; corp = corpus entries.
+cov="$(grep -o 'cov: [0-9]*' "$work/log" | tail -n 1 | grep -o '[0-9]*$')"
+ft="$(grep -o 'ft: [0-9]*' "$work/log" | tail -n 1 | grep -o '[0-9]*$')"
+echo "$target: ${execs:-?} executions in ${seconds} s, coverage ${cov:-?} edges (${ft:-?} features), no finding"

@@ -78,7 +78,7 @@ if [ -d "$recording" ]; then
   recording="$dir/xio.csv"
 elif [ -z "$recording" ]; then
   recording="$dir/suit.csv"
-  "$legcal" simulate --type 0 --seed 5 --duration 40 --rate 100 --noise mems --out "$recording" \
+  "$legcal" simulate --type 0 --seed 5 --duration 20 --rate 100 --noise mems --out "$recording" \
     --truth "$dir/truth.json" >/dev/null || fail "simulate exited $?"
   truth=(--truth "$dir/truth.json")
 fi

@@ -5,7 +5,10 @@
 //      legcald's CPU use over a steady interval (from /proc/<pid>/stat), as % of one core;
 //   3. latency: window complete -> SetLeverArms acknowledged (and -> read-back verified), median and p99, from the
 //      daemon's own timestamps in the history: one suit calibrating repeatedly, then N suits at once.
-// usage: legcal_daemon_bench --legcald PATH [--suits 32] [--seconds 20] [--rounds 20]
+//   4. soak (--soak-hours H, alone): N suits for H hours of hub time at --soak-speed, a calibration per suit
+//      every --soak-period; every acknowledged result checked in the history, before and after a restart;
+//      memory sampled.
+// usage: legcal_daemon_bench --legcald PATH [--suits 32] [--seconds 20] [--rounds 20] [--soak-hours H]
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
@@ -252,6 +255,171 @@ void collect(const Daemon& d, std::vector<double>* acked, std::vector<double>* v
   }
 }
 
+// Resident and peak memory of a process (kB), from /proc/<pid>/status.
+std::pair<long, long> memory_kb(pid_t pid) {
+  std::ifstream in("/proc/" + std::to_string(pid) + "/status");
+  std::string line;
+  long rss = -1;
+  long hwm = -1;
+  while (std::getline(in, line)) {
+    if (line.rfind("VmRSS:", 0) == 0) {
+      rss = std::stol(line.substr(6));
+    } else if (line.rfind("VmHWM:", 0) == 0) {
+      hwm = std::stol(line.substr(6));
+    }
+  }
+  return {rss, hwm};
+}
+
+// An accelerated soak: N suits streaming at 100 Hz with the hub clock `speed` times real time, each asked for a
+// calibration every `period_s` of hub time, for `hours` of hub time. Then: every result a hub acknowledged is in
+// the daemon's history as verified, the daemon's current record is the one each hub holds, and both survive a
+// daemon restart. Memory sampled throughout. Returns the exit code.
+int soak(const std::string& legcald, int suits, double hours, double speed, double period_s) {
+  Daemon d = start_daemon(legcald,
+                          "window_s = 30\nmax_window_s = 120\ncalibrate_on_connect = false\nhistory_limit = 10000\n");
+  Hubs h;
+  h.start(d, suits, speed, 0x4000);
+  const auto deadline = Clock::now() + std::chrono::seconds(60);
+  while (connected(d) < suits && Clock::now() < deadline) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(200));
+  }
+  std::vector<std::string> ids;
+  const ordered_json devices = ask(d, {{"cmd", "devices"}});  // kept: a range-for over a temporary's member dangles
+  for (const auto& x : devices["devices"]) {
+    ids.push_back(x["id"].get<std::string>());
+  }
+  if (static_cast<int>(ids.size()) != suits) {
+    std::fprintf(stderr, "soak: %zu of %d suits connected\n", ids.size(), suits);
+    h.stop();
+    stop_daemon(d);
+    return 1;
+  }
+  const double wall_s = hours * 3600.0 / speed;
+  const auto [rss0, hwm0] = memory_kb(d.pid);
+  std::printf("soak: %d suits, %.2f h of hub time at %.0fx (%.0f s wall), a calibration per suit every %.0f s; "
+              "legcald RSS %ld kB at start\n",
+              suits, hours, speed, wall_s, period_s, rss0);
+  std::fflush(stdout);
+  const double c0 = cpu_seconds(d.pid);
+  const auto t0 = Clock::now();
+  std::vector<double> next_s(ids.size());
+  for (std::size_t i = 0; i < ids.size(); ++i) {
+    next_s[i] = period_s * static_cast<double>(i) / static_cast<double>(ids.size());  // staggered
+  }
+  long rss_peak = rss0;
+  int requested = 0;
+  int refused = 0;
+  double next_report_s = 0.0;
+  for (;;) {
+    const double wall = std::chrono::duration<double>(Clock::now() - t0).count();
+    if (wall >= wall_s) {
+      break;
+    }
+    const double hub_s = wall * speed;
+    for (std::size_t i = 0; i < ids.size(); ++i) {
+      if (hub_s >= next_s[i] && hub_s + 30.0 < hours * 3600.0) {
+        const ordered_json a = ask(d, {{"cmd", "calibrate"}, {"device", ids[i]}, {"push", true}});
+        a.value("ok", false) ? ++requested : ++refused;
+        next_s[i] += period_s;
+      }
+    }
+    if (wall >= next_report_s) {
+      const auto [rss, hwm] = memory_kb(d.pid);
+      rss_peak = std::max(rss_peak, rss);
+      std::printf("  hub time %5.1f min: %d calibrations requested (%d refused), legcald RSS %ld kB (peak %ld kB)\n",
+                  hub_s / 60.0, requested, refused, rss, hwm);
+      std::fflush(stdout);
+      next_report_s += 30.0;
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  }
+  // Let the last windows finish and be pushed.
+  const auto settle = Clock::now() + std::chrono::seconds(120);
+  for (;;) {
+    bool busy = false;
+    const ordered_json status = ask(d, {{"cmd", "status"}});
+    for (const auto& st : status["status"]) {
+      const std::string state = st["operation"].value("state", "idle");
+      busy = busy || state == "collecting" || state == "solving" || state == "pushing" || state == "verifying";
+    }
+    if (!busy || Clock::now() > settle) {
+      break;
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(200));
+  }
+  const double cpu = cpu_seconds(d.pid) - c0;
+  const double wall = std::chrono::duration<double>(Clock::now() - t0).count();
+  const auto [rss1, hwm1] = memory_kb(d.pid);
+  std::uint64_t samples = 0;
+  std::uint64_t lost = 0;
+  const ordered_json final_status = ask(d, {{"cmd", "status"}});
+  for (const auto& st : final_status["status"]) {
+    samples += st["ingest"]["samples"].get<std::uint64_t>();
+    lost += st["ingest"]["lost"].get<std::uint64_t>();
+  }
+  // Every acknowledged result accounted for, before and after a daemon restart.
+  auto audit = [&](const char* when, int* verified_total, int* other_total) {
+    int mismatches = 0;
+    *verified_total = 0;
+    *other_total = 0;
+    for (std::size_t i = 0; i < ids.size(); ++i) {
+      const ordered_json s = ask(d, {{"cmd", "show"}, {"device", ids[i]}})["show"];
+      int verified = 0;
+      for (const auto& e : s["history"]) {
+        (e.value("outcome", "") == "verified" ? verified : *other_total) += 1;
+      }
+      *verified_total += verified;
+      const auto& hub = h.hubs[i]->stats();
+      const std::uint64_t acked = hub.sets_acked.load();
+      const std::uint32_t gen = s["current"].is_object() ? s["current"].value("generation", 0U) : 0U;
+      if (static_cast<std::uint64_t>(verified) != acked || gen != hub.stored_generation.load()) {
+        ++mismatches;
+        std::printf("  %s: suit %s: hub acked %llu (holds generation %u), daemon verified %d (current %u)\n", when,
+                    ids[i].c_str(), static_cast<unsigned long long>(acked), hub.stored_generation.load(), verified,
+                    gen);
+      }
+    }
+    return mismatches;
+  };
+  int verified = 0;
+  int other = 0;
+  const int bad_before = audit("before restart", &verified, &other);
+  ::kill(d.pid, SIGTERM);
+  int status = 0;
+  ::waitpid(d.pid, &status, 0);
+  const bool clean_exit = WIFEXITED(status) && WEXITSTATUS(status) == 0;
+  // The same state directory, a new legcald: the history must be what it was.
+  const pid_t old_pid = d.pid;
+  d.pid = ::fork();
+  if (d.pid == 0) {
+    const std::string conf = d.dir + "/legcald.conf";
+    ::execl(legcald.c_str(), legcald.c_str(), "--config", conf.c_str(), static_cast<char*>(nullptr));
+    std::_Exit(127);
+  }
+  (void)old_pid;
+  std::this_thread::sleep_for(std::chrono::seconds(1));
+  const auto reconnect = Clock::now() + std::chrono::seconds(60);
+  while (connected(d) < suits && Clock::now() < reconnect) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(200));
+  }
+  int verified_after = 0;
+  int other_after = 0;
+  const int bad_after = audit("after restart", &verified_after, &other_after);
+  std::printf("soak result: %.2f h of hub time in %.0f s; %llu samples, %llu lost; legcald %.1f %% of one core; "
+              "%d calibrations requested (%d refused while busy), %d verified, %d other outcomes; acknowledged "
+              "results missing or different: %d before and %d after a restart (%d verified after); legcald RSS "
+              "%ld kB at start, peak sampled %ld kB, %ld kB at end, high-water %ld kB; first legcald exit: %s\n",
+              hours, wall, static_cast<unsigned long long>(samples), static_cast<unsigned long long>(lost),
+              100.0 * cpu / wall, requested, refused, verified, other, bad_before, bad_after, verified_after, rss0,
+              std::max(rss_peak, rss1), rss1, hwm1, clean_exit ? "clean (status 0)" : "NOT clean");
+  std::fflush(stdout);
+  h.stop();
+  stop_daemon(d);
+  (void)hwm0;
+  return bad_before == 0 && bad_after == 0 && verified_after == verified && clean_exit && verified > 0 ? 0 : 1;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -266,8 +434,19 @@ int main(int argc, char** argv) {
   app.add_option("--seconds", seconds, "measured interval of the load run")->capture_default_str();
   app.add_option("--rounds", rounds, "calibrations of the single-suit latency run")->capture_default_str();
   app.add_option("--frames", frames, "frames of the ingest run")->capture_default_str();
+  double soak_hours = 0.0;
+  double soak_speed = 6.0;
+  double soak_period_s = 300.0;
+  app.add_option("--soak-hours", soak_hours,
+                 "run only the soak: this many hours of hub time (an accelerated hour: --soak-hours 1)");
+  app.add_option("--soak-speed", soak_speed, "soak: hub seconds per real second")->capture_default_str();
+  app.add_option("--soak-period", soak_period_s, "soak: hub seconds between calibrations of a suit")
+      ->capture_default_str();
   CLI11_PARSE(app, argc, argv);
   ::signal(SIGPIPE, SIG_IGN);
+  if (soak_hours > 0.0) {
+    return soak(legcald, suits, soak_hours, soak_speed, soak_period_s);
+  }
 
   const double fps = bench_ingest(frames);
   std::printf("ingest (one thread: HID reports -> decoder -> session window + excitation meter): %.0f frames/s\n", fps);

@@ -302,7 +302,8 @@ void Hub::finish_recalibration() noexcept {
   put(&rec.knee_axis_B, 0, r.knee_axis_b);
   put(&rec.knee_axis_C, 0, r.knee_axis_c);
   bool stored = false;
-  if (r.ok() && x.allFinite()) {
+  // The solver's ok does not bound the result physically; the same bounds a pushed record must meet apply.
+  if (r.ok() && x.allFinite() && proto::first_out_of_bounds(rec) == 0) {
     stored = static_cast<bool>(storage_.store(rec));
     if (stored) {
       lever_ = rec;
@@ -410,6 +411,10 @@ void Hub::on_packet(const proto::PacketView& p) noexcept {
         } else {
           bad(m.error());
         }
+        return;
+      }
+      if (const std::uint16_t bad_vector = proto::first_out_of_bounds(m->record); bad_vector != 0) {
+        nack(p, NackReason::kOutOfRange, bad_vector);  // the stored record stays as it was
         return;
       }
       if (recal_.busy()) {

@@ -22,6 +22,9 @@ Expected<FrameWindow<S>, std::string> to_frames(const io::Recording& rec) {
   if (rec.size() < 3) {
     return make_unexpected(std::string("recording has fewer than 3 samples"));
   }
+  if (const auto checked = check_recording(rec); !checked) {
+    return make_unexpected(checked.error());
+  }
   std::vector<double> dt(rec.size() - 1);
   for (std::size_t i = 0; i + 1 < rec.size(); ++i) {
     dt[i] = rec.t_s[i + 1] - rec.t_s[i];

@@ -13,6 +13,7 @@
 #include <unistd.h>
 
 #include "legcal/daemon/daemon.hpp"
+#include "legcal/daemon/request.hpp"
 #include "legcal/io/rec_file.hpp"
 #include "legcal/proto/messages.hpp"
 
@@ -25,17 +26,6 @@ namespace {
 constexpr const char* kVersion = "0.1.0";
 constexpr int kProgressIntervalMs = 250;
 
-struct Request {
-  ordered_json id;  ///< echoed; null when absent
-  std::string cmd;
-  ordered_json args;
-};
-
-struct BadRequest {
-  std::string code;
-  std::string message;
-};
-
 ordered_json error_json(const ordered_json& id, const std::string& code, const std::string& message) {
   ordered_json j;
   if (!id.is_null()) {
@@ -44,100 +34,6 @@ ordered_json error_json(const ordered_json& id, const std::string& code, const s
   j["ok"] = false;
   j["error"] = {{"code", code}, {"message", message}};
   return j;
-}
-
-// Keys each command accepts, and their types: 's' string, 'n' number, 'b' bool.
-const std::map<std::string, std::map<std::string, char>>& schema() {
-  static const std::map<std::string, std::map<std::string, char>> m = {
-      {"version", {}},
-      {"devices", {}},
-      {"status", {{"device", 's'}}},
-      {"calibrate", {{"device", 's'}, {"window_s", 'n'}, {"push", 'b'}, {"follow", 'b'}, {"attach", 'b'}}},
-      {"solve", {{"device", 's'}}},
-      {"cancel", {{"device", 's'}}},
-      {"push", {{"device", 's'}, {"follow", 'b'}}},
-      {"show", {{"device", 's'}}},
-      {"record", {{"device", 's'}, {"duration_s", 'n'}}},
-  };
-  return m;
-}
-
-// Strict: an object, no repeated keys at any depth, cmd known, only that command's keys, each of its type.
-Expected<Request, BadRequest> parse_request(const std::string& line) {
-  bool duplicate = false;
-  std::string duplicate_key;
-  std::vector<std::set<std::string>> keys;
-  const ordered_json::parser_callback_t cb = [&](int /*depth*/, ordered_json::parse_event_t ev, ordered_json& parsed) {
-    if (ev == ordered_json::parse_event_t::object_start) {
-      keys.emplace_back();
-    } else if (ev == ordered_json::parse_event_t::object_end && !keys.empty()) {
-      keys.pop_back();
-    } else if (ev == ordered_json::parse_event_t::key && !keys.empty()) {
-      const std::string k = parsed.get<std::string>();
-      if (!keys.back().insert(k).second) {
-        duplicate = true;
-        duplicate_key = k;
-      }
-    }
-    return true;
-  };
-  ordered_json j = ordered_json::parse(line, cb, false);
-  if (j.is_discarded()) {
-    return make_unexpected(BadRequest{"bad_request", "not a JSON object"});
-  }
-  if (!j.is_object()) {
-    return make_unexpected(BadRequest{"bad_request", "a request is a JSON object"});
-  }
-  Request r;
-  if (j.contains("id")) {
-    if (!j["id"].is_string() && !j["id"].is_number_integer()) {
-      return make_unexpected(BadRequest{"bad_request", "'id' must be a string or an integer"});
-    }
-    r.id = j["id"];
-  }
-  if (duplicate) {
-    return make_unexpected(BadRequest{"bad_request", "key '" + duplicate_key + "' given twice"});
-  }
-  if (!j.contains("cmd") || !j["cmd"].is_string()) {
-    return make_unexpected(BadRequest{"bad_request", "missing string 'cmd'"});
-  }
-  r.cmd = j["cmd"].get<std::string>();
-  const auto s = schema().find(r.cmd);
-  if (s == schema().end()) {
-    return make_unexpected(BadRequest{"unknown_command", "unknown cmd '" + r.cmd + "'"});
-  }
-  for (auto it = j.begin(); it != j.end(); ++it) {
-    if (it.key() == "cmd" || it.key() == "id") {
-      continue;
-    }
-    const auto k = s->second.find(it.key());
-    if (k == s->second.end()) {
-      return make_unexpected(BadRequest{"bad_request", "unknown key '" + it.key() + "' for cmd '" + r.cmd + "'"});
-    }
-    const bool ok = (k->second == 's' && it->is_string()) || (k->second == 'b' && it->is_boolean()) ||
-                    (k->second == 'n' && it->is_number() && std::isfinite(it->get<double>()));
-    if (!ok) {
-      const char* type = k->second == 's' ? "a string" : k->second == 'b' ? "true or false" : "a number";
-      return make_unexpected(BadRequest{"bad_request", "'" + it.key() + "' must be " + type});
-    }
-    r.args[it.key()] = *it;
-  }
-  if (r.args.contains("window_s")) {
-    const double w = r.args["window_s"].get<double>();
-    if (w < 2.0 || w > 600.0) {
-      return make_unexpected(BadRequest{"bad_request", "'window_s' must be in [2, 600]"});
-    }
-  }
-  if (r.cmd == "record") {
-    if (!r.args.contains("duration_s")) {
-      return make_unexpected(BadRequest{"bad_request", "record needs 'duration_s'"});
-    }
-    const double d = r.args["duration_s"].get<double>();
-    if (d <= 0.0 || d > 3600.0) {
-      return make_unexpected(BadRequest{"bad_request", "'duration_s' must be in (0, 3600]"});
-    }
-  }
-  return r;
 }
 
 bool send_all(int fd, const std::string& s) {

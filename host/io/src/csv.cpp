@@ -190,8 +190,9 @@ Expected<Recording, CsvError> read_csv(std::istream& in) {
     }
     const double t = values[static_cast<std::size_t>(layout.t)];
     if (!rec.t_s.empty() && !(t > rec.t_s.back())) {
-      return fail(line_no, "time does not increase (t = " + std::string(fields[static_cast<std::size_t>(layout.t)]) +
-                               " after " + std::to_string(rec.t_s.back()) + ")");
+      char text[96];
+      std::snprintf(text, sizeof text, "time does not increase (t = %.9g s after %.9g s)", t, rec.t_s.back());
+      return fail(line_no, text);
     }
     std::array<ImuRow, kImuCount> row{};
     for (std::size_t s = 0; s < kImuCount; ++s) {

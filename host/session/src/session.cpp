@@ -47,6 +47,22 @@ const char* nack_text(proto::NackReason r) {
   return "unknown";
 }
 
+/// What proto::first_out_of_bounds found, in words.
+std::string bounds_text(std::uint16_t v) {
+  static const char* const kNames[] = {"l_mA", "l_mB", "l_nB", "l_nC", "hip_axis_B", "knee_axis_B", "knee_axis_C"};
+  if (v == 0 || v > 7) {
+    return "out of bounds";
+  }
+  char text[96];
+  if (v <= 4) {
+    std::snprintf(text, sizeof text, "lever arm %s is longer than %.2f m", kNames[v - 1],
+                  static_cast<double>(proto::kMaxLeverArmNorm_m));
+  } else {
+    std::snprintf(text, sizeof text, "axis %s is not a unit vector", kNames[v - 1]);
+  }
+  return text;
+}
+
 std::string to_hex(const std::vector<std::uint8_t>& b) {
   static const char* kDigits = "0123456789abcdef";
   std::string s;
@@ -591,8 +607,10 @@ void Session::complete_locked(Answer a, const proto::Ack* ack, const proto::Nack
         send_locked(Purpose::kPush, now_us);
       } else if (a == Answer::kNack) {
         finish_locked(OpState::kFailed, "nack",
-                      std::string("hub refused SetLeverArms: ") + nack_text(nack->reason) + " (detail " +
-                          std::to_string(nack->detail) + ", after " + std::to_string(o.attempts) + " attempts)",
+                      std::string("hub refused SetLeverArms: ") + nack_text(nack->reason) +
+                          (nack->reason == proto::NackReason::kOutOfRange ? ", " + bounds_text(nack->detail) : "") +
+                          " (detail " + std::to_string(nack->detail) + ", after " + std::to_string(o.attempts) +
+                          " attempts)",
                       now_us);
       } else {
         finish_locked(OpState::kFailed, "timeout",
@@ -832,7 +850,13 @@ void Session::on_solved_locked(SolveOutput out, std::uint64_t now_us) {
     finish_locked(OpState::kDone, "low_excitation", text, now_us);
     return;
   }
-  begin_push_locked(make_record(solved_->result, gen + 1, created), now_us);
+  const proto::LeverArms rec = make_record(solved_->result, gen + 1, created);
+  if (const std::uint16_t v = proto::first_out_of_bounds(rec); v != 0) {
+    // The hub would Nack it too; saying so here names the vector and keeps the device's record untouched.
+    finish_locked(OpState::kFailed, "out_of_bounds", bounds_text(v) + ": not pushed", now_us);
+    return;
+  }
+  begin_push_locked(rec, now_us);
 }
 
 void Session::begin_push_locked(const proto::LeverArms& rec, std::uint64_t now_us) {
@@ -961,6 +985,10 @@ std::uint64_t Session::push_latest(std::string* why) {
     auto rec = proto::decode_payload<proto::LeverArms>(1, Span<const std::uint8_t>(b));
     if (!rec || rec->status != static_cast<std::uint8_t>(calib::CalibStatus::kOk)) {
       continue;
+    }
+    if (const std::uint16_t v = proto::first_out_of_bounds(*rec); v != 0) {
+      *why = "latest solved result is out of physical bounds (" + bounds_text(v) + ")";
+      return 0;
     }
     std::uint32_t gen = device_record_ ? device_record_->generation : 0;
     if (doc_.contains("last_generation")) {

@@ -634,6 +634,39 @@ inline void write_fields(ByteWriter& w, const LeverArms& m) noexcept {
          detail::all_finite(m->knee_axis_C) && std_ok;
 }
 
+/// Physical bounds a lever-arm record must meet before a hub stores it or a host pushes it. A joint centre more
+/// than 0.6 m from the IMU on its own segment is not a leg: such a record is a solver or user error, and storing it
+/// would corrupt every joint position computed afterwards. An axis is either absent (all zero: pushed by hand) or a
+/// unit vector; anything else was built wrong.
+inline constexpr float kMaxLeverArmNorm_m = 0.6F;
+inline constexpr float kAxisUnitTolerance = 0.01F;
+/// 0 when the record is within bounds; else which vector is not: 1..4 the lever arms l_mA, l_mB, l_nB, l_nC;
+/// 5..7 hip_axis_B, knee_axis_B, knee_axis_C. The hub sends it as the detail of its kOutOfRange Nack.
+[[nodiscard]] inline std::uint16_t first_out_of_bounds(const LeverArms& r) noexcept {
+  constexpr float kMax2 = kMaxLeverArmNorm_m * kMaxLeverArmNorm_m;
+  for (std::size_t k = 0; k < 4; ++k) {
+    const float x = r.lever_m[3 * k];
+    const float y = r.lever_m[3 * k + 1];
+    const float z = r.lever_m[3 * k + 2];
+    const float n2 = x * x + y * y + z * z;
+    if (!(n2 <= kMax2)) {  // also NaN
+      return static_cast<std::uint16_t>(k + 1);
+    }
+  }
+  const std::array<const std::array<float, 3>*, 3> axes = {&r.hip_axis_B, &r.knee_axis_B, &r.knee_axis_C};
+  for (std::size_t k = 0; k < axes.size(); ++k) {
+    const std::array<float, 3>& a = *axes[k];
+    const float n2 = a[0] * a[0] + a[1] * a[1] + a[2] * a[2];
+    const bool absent = n2 == 0.0F;
+    const bool unit = n2 >= (1.0F - kAxisUnitTolerance) * (1.0F - kAxisUnitTolerance) &&
+                      n2 <= (1.0F + kAxisUnitTolerance) * (1.0F + kAxisUnitTolerance);
+    if (!absent && !unit) {
+      return static_cast<std::uint16_t>(k + 5);
+    }
+  }
+  return 0;
+}
+
 // ---------------------------------------------------------------------------------------------------------------
 
 /// Encodes a message's payload (no frame around it); returns the bytes written.

@@ -21,7 +21,19 @@ struct FrameWindow {
   bool has_orientation = false;
 };
 
-/// Checks that A, B and C are all present and the sampling is uniform enough for fixed-step filters
+/// The longest window the pipeline takes: half an hour, at up to 400 Hz. A longer one is a wrong file or a
+/// forgotten recording, not a calibration window.
+inline constexpr double kMaxWindow_s = 1800.0;
+inline constexpr std::size_t kMaxWindowSamples = 720000;
+
+/// What the pipeline refuses before it filters anything, each with a message naming the IMU, the sample and the
+/// fix: a window that is empty or too long, time that does not increase, NaN or Inf, acceleration that is not in
+/// m/s^2 (|acc| at rest is not gravity: in g it is 1), rate that looks like deg/s (beyond any MEMS range in
+/// rad/s), and saturated samples (three or more at an axis' extreme, that extreme a sensor range or the wire's limit:
+/// the range clipped the movement, and a clipped window biases the lever arms).
+[[nodiscard]] Expected<void, std::string> check_recording(const io::Recording& rec);
+
+/// check_recording, then checks that A, B and C are all present and the sampling is uniform enough for fixed-step filters
 /// (every step within 25 % of the median), then converts to frames (alpha not yet computed).
 template <typename S>
 [[nodiscard]] Expected<FrameWindow<S>, std::string> to_frames(const io::Recording& rec);

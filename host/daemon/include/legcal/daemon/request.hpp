@@ -1,0 +1,28 @@
+// The control API's request parser (host/daemon/README.md documents the protocol). Kept apart from the server so
+// the fuzz target (tests/fuzz/fuzz_control_request.cpp) exercises exactly what the socket runs.
+#pragma once
+
+#include <string>
+
+#include <nlohmann/json.hpp>
+
+#include "legcal/util/expected.hpp"
+
+namespace legcal::daemon {
+
+struct Request {
+  nlohmann::ordered_json id;  ///< echoed; null when absent
+  std::string cmd;
+  nlohmann::ordered_json args;  ///< only the command's own keys, each of its type and range
+};
+
+struct BadRequest {
+  std::string code;  ///< "bad_request" or "unknown_command"
+  std::string message;
+};
+
+/// Strict: one JSON object, no repeated key at any depth, a known cmd, only that command's keys, each of its type,
+/// numbers finite and in range. Never throws, whatever the line holds.
+[[nodiscard]] Expected<Request, BadRequest> parse_request(const std::string& line);
+
+}  // namespace legcal::daemon
