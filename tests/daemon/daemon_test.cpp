@@ -2,6 +2,8 @@
 // control server's strict request parsing and size limit.
 #include "legcal/daemon/daemon.hpp"
 
+#include <algorithm>
+#include <cerrno>
 #include <cstdlib>
 #include <set>
 #include <thread>
@@ -12,6 +14,8 @@
 #include <sys/socket.h>
 #include <sys/stat.h>
 #include <sys/un.h>
+#include <sys/wait.h>
+#include <grp.h>
 #include <unistd.h>
 
 #include "legcal/daemon/client.hpp"
@@ -331,6 +335,45 @@ TEST_F(ControlTest, SocketModeAndSizeLimit) {
     EXPECT_EQ((*v)["error"]["code"], "too_large");
     EXPECT_FALSE(c->read(5000).has_value());  // and the connection is closed
   }
+  server->stop();
+}
+
+// Who may connect is the socket's mode (0660) and group, enforced by the kernel: a process of another user outside
+// the group is refused, one of another user inside the group gets in. Needs root to become those users.
+TEST_F(ControlTest, OnlyTheOwnerAndTheGroupCanConnect) {
+  if (::geteuid() != 0) {
+    GTEST_SKIP() << "needs root to run a client as another user";
+  }
+  ASSERT_EQ(::chmod(dir.c_str(), 0711), 0);  // the directory must not be what refuses
+  ASSERT_TRUE(server->listen().has_value());
+  server->start();
+  struct stat st {};
+  ASSERT_EQ(::stat(cfg.control_socket.c_str(), &st), 0);
+  sockaddr_un addr{};
+  addr.sun_family = AF_UNIX;
+  ASSERT_LT(cfg.control_socket.size(), sizeof addr.sun_path);
+  std::copy(cfg.control_socket.begin(), cfg.control_socket.end(), addr.sun_path);
+  constexpr uid_t kNobody = 65534;
+  // Child exit status: 0 connected, 1 refused with EACCES, 2 anything else.
+  const auto connect_as = [&](gid_t gid) {
+    const pid_t pid = ::fork();
+    if (pid == 0) {
+      if (::setgroups(0, nullptr) != 0 || ::setgid(gid) != 0 || ::setuid(kNobody) != 0) {
+        ::_exit(3);
+      }
+      const int fd = ::socket(AF_UNIX, SOCK_STREAM, 0);
+      if (::connect(fd, reinterpret_cast<const sockaddr*>(&addr), sizeof addr) == 0) {
+        ::_exit(0);
+      }
+      ::_exit(errno == EACCES ? 1 : 2);
+    }
+    int status = 0;
+    ::waitpid(pid, &status, 0);
+    return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  };
+  const gid_t other_group = st.st_gid == 65534 ? 65533 : 65534;
+  EXPECT_EQ(connect_as(other_group), 1) << "another user outside the socket's group";
+  EXPECT_EQ(connect_as(st.st_gid), 0) << "another user in the socket's group";
   server->stop();
 }
 

@@ -79,6 +79,21 @@ TEST(InputChecks, AccelerationInGIsNamedAtRest) {
   EXPECT_NE(e.find("in g"), std::string::npos) << e;
 }
 
+TEST(InputChecks, VigorousMotionWithoutRestIsStillMetresPerSecondSquared) {
+  io::Recording r = swing();
+  for (std::size_t i = 0; i < r.size(); ++i) {  // a shank that never rests, median |acc| about 2.3 g
+    r.rows[i][2].acc_mps2 = {18.0 * std::sin(9.0 * r.t_s[i]), 12.0, 9.81};
+  }
+  EXPECT_EQ(error_of(r), "");
+  for (auto& row : r.rows) {  // the same in g is caught over the window
+    for (double& v : row[2].acc_mps2) {
+      v /= 9.80665;
+    }
+  }
+  EXPECT_NE(error_of(r).find("IMU C: median |acc| over the window is 2"), std::string::npos) << error_of(r);
+  EXPECT_NE(error_of(r).find("in g"), std::string::npos) << error_of(r);
+}
+
 TEST(InputChecks, GravityRemovedIsNotMistakenForG) {
   io::Recording r = swing();
   for (auto& row : r.rows) {

@@ -14,6 +14,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <fstream>
+#include <map>
 #include <sstream>
 #include <string>
 #include <thread>
@@ -359,15 +360,19 @@ int soak(const std::string& legcald, int suits, double hours, double speed, doub
     lost += st["ingest"]["lost"].get<std::uint64_t>();
   }
   // Every acknowledged result accounted for, before and after a daemon restart.
+  std::map<std::string, int> outcomes;
   auto audit = [&](const char* when, int* verified_total, int* other_total) {
     int mismatches = 0;
     *verified_total = 0;
     *other_total = 0;
+    outcomes.clear();
     for (std::size_t i = 0; i < ids.size(); ++i) {
       const ordered_json s = ask(d, {{"cmd", "show"}, {"device", ids[i]}})["show"];
       int verified = 0;
       for (const auto& e : s["history"]) {
         (e.value("outcome", "") == "verified" ? verified : *other_total) += 1;
+        const std::string o = e.value("outcome", "?");
+        ++outcomes[o == "verified" ? o : o + " (" + e.value("message", "").substr(0, 120) + ")"];
       }
       *verified_total += verified;
       const auto& hub = h.hubs[i]->stats();
@@ -413,6 +418,9 @@ int soak(const std::string& legcald, int suits, double hours, double speed, doub
               hours, wall, static_cast<unsigned long long>(samples), static_cast<unsigned long long>(lost),
               100.0 * cpu / wall, requested, refused, verified, other, bad_before, bad_after, verified_after, rss0,
               std::max(rss_peak, rss1), rss1, hwm1, clean_exit ? "clean (status 0)" : "NOT clean");
+  for (const auto& [what, n] : outcomes) {
+    std::printf("  outcome %s: %d\n", what.c_str(), n);
+  }
   std::fflush(stdout);
   h.stop();
   stop_daemon(d);

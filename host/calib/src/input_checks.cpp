@@ -15,8 +15,11 @@ namespace {
 constexpr double kG_mps2 = 9.80665;
 constexpr double kRestRate_rad_s = 0.2;    // below this the IMU is taken as near rest for the gravity check
 constexpr std::size_t kMinRestSamples = 20;
-constexpr double kMinGravity_mps2 = 0.5 * kG_mps2;  // median |acc| at rest outside [0.5 g, 2 g]: not m/s^2
-constexpr double kMaxGravity_mps2 = 2.0 * kG_mps2;
+// Median |acc| below 0.5 g: in g (it reads 1 at rest, a few in vigorous motion) or gravity removed. Above 10 g:
+// some other unit (mg, cm/s^2). Not tighter above: over a window without rest, a shank in vigorous movement has a
+// median |acc| past 2 g.
+constexpr double kMinGravity_mps2 = 0.5 * kG_mps2;
+constexpr double kMaxGravity_mps2 = 10.0 * kG_mps2;
 constexpr double kMaxPlausibleRate_rad_s = 40.0;  // 2300 dps: beyond the largest consumer MEMS range
 constexpr std::size_t kSaturationMinSamples = 3;
 constexpr double kFullScaleTolerance = 0.02;
@@ -122,7 +125,7 @@ Expected<void, std::string> check_recording(const io::Recording& rec) {
     const bool at_rest = rest_acc.size() >= kMinRestSamples;
     const double g = median(at_rest ? rest_acc : acc_norm);
     if (g < kMinGravity_mps2 || g > kMaxGravity_mps2) {
-      const bool in_g = g > 0.5 && g < 2.0;
+      const bool in_g = g > 0.5 && g < kMinGravity_mps2;
       return make_unexpected(fmt("IMU %c: median |acc| %s is %.3g, not gravity (9.81 m/s^2)%s", imu,
                                  at_rest ? "at rest" : "over the window", g,
                                  in_g ? ": the acceleration looks like it is in g; multiply it by 9.80665"

@@ -28,7 +28,7 @@ inline constexpr std::size_t kMaxWindowSamples = 720000;
 
 /// What the pipeline refuses before it filters anything, each with a message naming the IMU, the sample and the
 /// fix: a window that is empty or too long, time that does not increase, NaN or Inf, acceleration that is not in
-/// m/s^2 (|acc| at rest is not gravity: in g it is 1), rate that looks like deg/s (beyond any MEMS range in
+/// m/s^2 (median |acc| below 0.5 g, at rest if the IMU rests, else over the window: in g it is about 1; or above 10 g), rate that looks like deg/s (beyond any MEMS range in
 /// rad/s), and saturated samples (three or more at an axis' extreme, that extreme a sensor range or the wire's limit:
 /// the range clipped the movement, and a clipped window biases the lever arms).
 [[nodiscard]] Expected<void, std::string> check_recording(const io::Recording& rec);
