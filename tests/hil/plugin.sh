@@ -57,6 +57,17 @@ case "$kind" in
   local) hub_link=(--hid-socket "$dir/sim/suit.hid.sock"); daemon_link="usb = false" ;;
   *) fail "unknown kind" ;;
 esac
+# A sanitized build (CI runs the debug one) is several times slower in the emulated CPU: at 2x the CAN FD hub
+# overran a third of its instants, and twice in five CI-build runs SetLeverArms went unanswered through all four
+# attempts (not yet understood: see the README's HIL section).
+# The guest's one CPU also runs legcald's solve right before the push, so the hub overruns in bursts there:
+# legcald is configured as for a slow host (keys of host/daemon/README.md): Acks may take 2 s, and gaps of up to
+# 0.2 s of lost samples are interpolated instead of restarting the window. Losses are still counted and printed.
+slow_guest=""
+if grep -q __asan_init "$hub" 2>/dev/null; then
+  [ "$speed" = 2 ] && speed=1
+  slow_guest=$'command_timeout_ms = 2000\nmax_interpolated_gap = 20'
+fi
 sim_dir=off
 [ "$kind" = local ] && sim_dir="$dir/sim"
 mkdir -p "$dir/sim" "$dir/state" "$dir/state2"
@@ -70,6 +81,7 @@ scan_interval_ms = 200
 window_s = 4
 max_window_s = 60
 log_level = debug
+$slow_guest
 EOF
 
 truth=()
@@ -98,7 +110,11 @@ hub_pid=0
 start_hub() {  # log-name [more hub options]
   local log="$1"
   shift
-  "$legcal" replay "$recording" "${truth[@]}" --hub "$hub" "${hub_link[@]}" \
+  # The recording becomes a hub window once (CSV parsing and conversion are seconds in the sanitized guest);
+  # later boots replay that window.
+  local src=("$recording" "${truth[@]}" --window-out "$dir/hub.window")
+  [ -s "$dir/hub.window" ] && src=("$dir/hub.window")
+  "$legcal" replay "${src[@]}" --hub "$hub" "${hub_link[@]}" \
     --serial "0x$serial" --nv "$dir/hub.nv" --time real --speed "$speed" --stats "$@" >"$dir/$log.log" 2>&1 &
   hub_pid=$!
   pids+=($hub_pid)
@@ -124,26 +140,41 @@ run() {  # name attach|new [fault options]
   [ -s "$dir/$name.json" ] || fail "$name: calibrate printed nothing (exit $rc)"
   "$legcal" status --device "$serial" --json >"$dir/$name.status.json" || fail "$name: status exited $?"
   stop_hub
-  local outcome
-  outcome="$(json_get "$dir/$name.json" 'j["outcome"]["outcome"]')"
-  local stats
-  stats="$(json_get "$dir/$name.status.json" '" ".join("%s=%s" % (k, j["status"][0]["link_stats"][k]) for k in ("packets_rx", "bad_crc", "lost_packets", "duplicates", "late")) + " samples=%s lost=%s interpolated=%s" % tuple(j["status"][0]["ingest"][k] for k in ("samples", "lost", "interpolated"))')"
-  local fps
-  fps="$(python3 -c "print('%.0f' % ($(json_get "$dir/$name.status.json" 'j["status"][0]["ingest"]["samples"]') / ($t1 - $t0)))")"
-  echo "LEGCAL-PLUGIN kind=$kind run=$name outcome=$outcome rc=$rc wall_s=$(python3 -c "print('%.1f' % ($t1 - $t0))") samples_per_s=$fps $stats restarts=$(json_get "$dir/$name.json" 'j["outcome"].get("window_restarts", 0)')"
+  # One python3 for everything the run's two answers say (each start is a second or so in the emulated CPU):
+  # the LEGCAL-PLUGIN line, then outcome, acked, message, and the pushed record and result as files.
+  local summary line outcome acked message
+  summary="$(python3 - "$dir/$name.json" "$dir/$name.status.json" "$dir/$name" "$kind" "$name" "$rc" "$t0" "$t1" <<'PY'
+import json, sys
+res, stat, base, kind, name, rc, t0, t1 = sys.argv[1:9]
+j = json.load(open(res))
+s = json.load(open(stat))["status"][0]
+o = j["outcome"]
+wall = float(t1) - float(t0)
+link = " ".join("%s=%s" % (k, s["link_stats"][k]) for k in ("packets_rx", "bad_crc", "lost_packets", "duplicates", "late"))
+ing = " samples=%s lost=%s interpolated=%s" % tuple(s["ingest"][k] for k in ("samples", "lost", "interpolated"))
+print("LEGCAL-PLUGIN kind=%s run=%s outcome=%s rc=%s wall_s=%.1f samples_per_s=%.0f %s%s restarts=%s" % (
+    kind, name, o["outcome"], rc, wall, s["ingest"]["samples"] / wall, link, ing, o.get("window_restarts", 0)))
+print(o["outcome"])
+print(o.get("acked"))
+print(" ".join(str(o.get("message", "")).split()))
+if o["outcome"] == "verified":
+    open(base + ".pushed", "w").write(o["record"]["record_hex"] + "\n")
+    open(base + ".result.json", "w").write(json.dumps(o.get("result")))
+PY
+)" || fail "$name: cannot read the answers"
+  { read -r line; read -r outcome; read -r acked; read -r message || true; } <<<"$summary"  # $() ate an empty message
+  echo "$line"
   grep '^legcal-hub-linux: faults:' "$dir/hub-$name.log" || true
   if [ "$outcome" = verified ]; then
     [ "$rc" -eq 0 ] || fail "$name: verified but exit $rc"
-    [ "$(json_get "$dir/$name.json" 'j["outcome"]["acked"]')" = True ] || fail "$name: verified without an Ack"
-    json_get "$dir/$name.json" 'j["outcome"]["record"]["record_hex"]' >"$dir/$name.pushed"
+    [ "$acked" = True ] || fail "$name: verified without an Ack"
     if [ ${#truth[@]} -gt 0 ]; then
-      json_get "$dir/$name.json" 'json.dumps(j["outcome"]["result"])' >"$dir/$name.result.json"
       "$legcal" compare "$dir/$name.result.json" "$dir/truth.json" | grep 'RMSE' || true
     fi
   else
     [ "$rc" -ne 0 ] || fail "$name: outcome $outcome but exit 0"
-    json_get "$dir/$name.json" 'j["outcome"]["message"]' | grep -q . || fail "$name: outcome $outcome says nothing"
-    echo "  $name: $(json_get "$dir/$name.json" 'j["outcome"]["message"]')"
+    [ -n "$message" ] || fail "$name: outcome $outcome says nothing"
+    echo "  $name: $message"
   fi
   LAST_OUTCOME="$outcome"
 }
