@@ -86,7 +86,22 @@ EOF
 
 truth=()
 if [ -d "$recording" ]; then
-  "$legcal" import-xio "$recording" --out "$dir/xio.csv" >"$dir/import.txt" || fail "import-xio exited $?"
+  "$legcal" import-xio "$recording" --out "$dir/xio1.csv" >"$dir/import.txt" || fail "import-xio exited $?"
+  # The export has 18.6 s common to the three sensors; in the sanitized guest a plug-in window sometimes needed
+  # more than that (CI: the libusb clean run once never completed before the recording, and the device, ended).
+  # Played twice in a row: a seam the window restarts at, and room for a whole window after it.
+  python3 - "$dir/xio1.csv" "$dir/xio.csv" <<'PY' || fail "cannot double the x-io recording"
+import sys
+src, dst = sys.argv[1:3]
+lines = open(src).read().splitlines()
+head = [l for l in lines if l.startswith("#")]
+rows = [l for l in lines if not l.startswith("#")]
+header, data = rows[0], rows[1:]
+t = [float(r.split(",", 1)[0]) for r in data]
+shift = t[-1] - t[0] + (t[1] - t[0])
+again = ["%.6f,%s" % (float(r.split(",", 1)[0]) + shift, r.split(",", 1)[1]) for r in data]
+open(dst, "w").write("\n".join(head + [header] + data + again) + "\n")
+PY
   recording="$dir/xio.csv"
 elif [ -z "$recording" ]; then
   recording="$dir/suit.csv"

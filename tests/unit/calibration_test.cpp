@@ -199,9 +199,11 @@ TEST(Calibration, NonFiniteAndTooShortWindowsAreRejected) {
   c.duration_s = 10.0;
   auto out = sim::simulate(c);
   out.rec.rows[300][1].gyr_rad_s[2] = std::numeric_limits<double>::quiet_NaN();
+  // Refused before any filtering (host::check_recording), naming the sample and the IMU.
   const auto r = host::run_pipeline<double>(out.rec, host::PipelineOptions<double>());
-  ASSERT_TRUE(r.has_value());
-  EXPECT_EQ(r->result.status, calib::CalibStatus::kNonFiniteInput);
+  ASSERT_FALSE(r.has_value());
+  EXPECT_NE(r.error().find("sample 301"), std::string::npos) << r.error();
+  EXPECT_NE(r.error().find("IMU B has a NaN or Inf"), std::string::npos) << r.error();
 
   sim::SimConfig s;
   s.duration_s = 0.5;
