@@ -58,11 +58,10 @@ case "$kind" in
   *) fail "unknown kind" ;;
 esac
 # A sanitized build (CI runs the debug one) is several times slower in the emulated CPU: at 2x the CAN FD hub
-# overran a third of its instants, and twice in five CI-build runs SetLeverArms went unanswered through all four
-# attempts (not yet understood: see the README's HIL section).
-# The guest's one CPU also runs legcald's solve right before the push, so the hub overruns in bursts there:
-# legcald is configured as for a slow host (keys of host/daemon/README.md): Acks may take 2 s, and gaps of up to
-# 0.2 s of lost samples are interpolated instead of restarting the window. Losses are still counted and printed.
+# overran a third of its instants. The guest's one CPU also runs legcald's solve right before the push, so the hub
+# overruns in bursts there and SetLeverArms went unanswered within 4 x 500 ms in CI-build runs. legcald is
+# configured as for a slow host (keys of host/daemon/README.md): Acks may take 2 s, and gaps of up to 0.2 s of
+# lost samples are interpolated instead of restarting the window. Losses are still counted and printed.
 slow_guest=""
 if grep -q __asan_init "$hub" 2>/dev/null; then
   [ "$speed" = 2 ] && speed=1

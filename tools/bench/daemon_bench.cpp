@@ -145,6 +145,19 @@ struct Daemon {
   std::string socket;
 };
 
+// Runs legcald on the daemon's config file (again, for a restart on the same state) and waits for its socket.
+void spawn_legcald(const std::string& legcald, Daemon* d) {
+  d->pid = ::fork();
+  if (d->pid == 0) {
+    const std::string conf = d->dir + "/legcald.conf";
+    ::execl(legcald.c_str(), legcald.c_str(), "--config", conf.c_str(), static_cast<char*>(nullptr));
+    std::_Exit(127);
+  }
+  for (int i = 0; i < 100 && ::access(d->socket.c_str(), F_OK) != 0; ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  }
+}
+
 Daemon start_daemon(const std::string& legcald, const std::string& extra) {
   Daemon d;
   char tmpl[] = "/tmp/legcal_bench_XXXXXX";
@@ -155,15 +168,7 @@ Daemon start_daemon(const std::string& legcald, const std::string& extra) {
                                          << "/state\nsim_dir = " << d.dir
                                          << "/sim\nusb = false\nscan_interval_ms = 100\nlog_level = warn\n"
                                          << extra;
-  d.pid = ::fork();
-  if (d.pid == 0) {
-    const std::string conf = d.dir + "/legcald.conf";
-    ::execl(legcald.c_str(), legcald.c_str(), "--config", conf.c_str(), static_cast<char*>(nullptr));
-    std::_Exit(127);
-  }
-  for (int i = 0; i < 100 && ::access(d.socket.c_str(), F_OK) != 0; ++i) {
-    std::this_thread::sleep_for(std::chrono::milliseconds(50));
-  }
+  spawn_legcald(legcald, &d);
   return d;
 }
 
@@ -297,7 +302,7 @@ int soak(const std::string& legcald, int suits, double hours, double speed, doub
     return 1;
   }
   const double wall_s = hours * 3600.0 / speed;
-  const auto [rss0, hwm0] = memory_kb(d.pid);
+  const long rss0 = memory_kb(d.pid).first;
   std::printf("soak: %d suits, %.2f h of hub time at %.0fx (%.0f s wall), a calibration per suit every %.0f s; "
               "legcald RSS %ld kB at start\n",
               suits, hours, speed, wall_s, period_s, rss0);
@@ -395,15 +400,7 @@ int soak(const std::string& legcald, int suits, double hours, double speed, doub
   ::waitpid(d.pid, &status, 0);
   const bool clean_exit = WIFEXITED(status) && WEXITSTATUS(status) == 0;
   // The same state directory, a new legcald: the history must be what it was.
-  const pid_t old_pid = d.pid;
-  d.pid = ::fork();
-  if (d.pid == 0) {
-    const std::string conf = d.dir + "/legcald.conf";
-    ::execl(legcald.c_str(), legcald.c_str(), "--config", conf.c_str(), static_cast<char*>(nullptr));
-    std::_Exit(127);
-  }
-  (void)old_pid;
-  std::this_thread::sleep_for(std::chrono::seconds(1));
+  spawn_legcald(legcald, &d);
   const auto reconnect = Clock::now() + std::chrono::seconds(60);
   while (connected(d) < suits && Clock::now() < reconnect) {
     std::this_thread::sleep_for(std::chrono::milliseconds(200));
@@ -424,7 +421,6 @@ int soak(const std::string& legcald, int suits, double hours, double speed, doub
   std::fflush(stdout);
   h.stop();
   stop_daemon(d);
-  (void)hwm0;
   return bad_before == 0 && bad_after == 0 && verified_after == verified && clean_exit && verified > 0 ? 0 : 1;
 }
 
