@@ -24,6 +24,35 @@ std::size_t decode_and_reencode(const proto::PacketView& p) {
   return *n;
 }
 
+template <typename M>
+bool decodes(const proto::PacketView& p) {
+  return proto::decode<M>(p).has_value();
+}
+
+/// Whether a packet is one of the protocol's messages and its payload decodes as that message.
+inline bool decodes_as_its_message(const proto::PacketView& p) {
+  using namespace legcal::proto;
+  switch (p.id) {
+    case MsgId::kDeviceInfo: return decodes<DeviceInfo>(p);
+    case MsgId::kSampleFrame: return decodes<SampleFrame>(p);
+    case MsgId::kLeverArms: return decodes<LeverArms>(p);
+    case MsgId::kEvent: return decodes<Event>(p);
+    case MsgId::kLog: return decodes<Log>(p);
+    case MsgId::kStartStream: return decodes<StartStream>(p);
+    case MsgId::kStopStream: return decodes<StopStream>(p);
+    case MsgId::kSetLeverArms: return decodes<SetLeverArms>(p);
+    case MsgId::kGetLeverArms: return decodes<GetLeverArms>(p);
+    case MsgId::kRecalibrate: return decodes<Recalibrate>(p);
+    case MsgId::kSetConfig: return decodes<SetConfig>(p);
+    case MsgId::kTimeSync: return decodes<TimeSync>(p);
+    case MsgId::kReset: return decodes<Reset>(p);
+    case MsgId::kGetDeviceInfo: return decodes<GetDeviceInfo>(p);
+    case MsgId::kAck: return decodes<Ack>(p);
+    case MsgId::kNack: return decodes<Nack>(p);
+  }
+  return false;
+}
+
 inline std::size_t decode_any(const proto::PacketView& p) {
   using namespace legcal::proto;
   switch (p.id) {

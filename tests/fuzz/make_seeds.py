@@ -102,3 +102,28 @@ write("fuzz_daemon_config", "all_kinds",
       b"can_fd = false\nwindow_s = 12.5\nmax_window_s = 40\nexcitation_target = 0.6\nhid_backend = libusb\n"
       b"sim_dir = off\nlog_level = debug\nhistory_limit = 50\n")
 write("fuzz_daemon_config", "bad_line", b"usb = yes\nwindow_s = 700\nnot a key value\n")
+
+# The hub's command path (fuzz_hub_commands.cpp): steps of a tag byte and its data. 0x40: a packet (id, version,
+# seq, length, payload) straight to the hub; 0x00: one raw HID OUT report; 0x80 | n: n + 1 sample instants.
+def packet_step(fr):
+    n, mid, ver, seq = fr[2], fr[3], fr[4], fr[5]
+    return bytes([0x40, mid, ver, seq, n]) + fr[6:6 + n]
+
+
+def ticks(n):
+    return bytes([0x80 | (n - 1)])
+
+
+session = ["frame_get_device_info", "frame_start_stream", None, "frame_set_lever_arms", "frame_get_lever_arms",
+           "frame_set_config", "frame_time_sync", "frame_recalibrate", None, "frame_stop_stream",
+           "frame_reset_factory"]
+write("fuzz_hub_commands", "session_packets",
+      b"".join(ticks(40) if k is None else packet_step(golden[k]) for k in session))
+write("fuzz_hub_commands", "session_reports",
+      b"".join(ticks(40) if k is None else
+               b"".join(b"\x00" + frame_reports(golden[k], 2)[i:i + 64]
+                        for i in range(0, len(frame_reports(golden[k], 2)), 64)) for k in session))
+# The same SetLeverArms with l_mA's x at 0.9 m: outside the bounds, to be Nacked without a store.
+far = bytearray(golden["frame_set_lever_arms"])
+struct.pack_into("<f", far, 6 + 13, 0.9)
+write("fuzz_hub_commands", "out_of_bounds", packet_step(bytes(far)) + packet_step(golden["frame_get_lever_arms"]))

@@ -14,10 +14,21 @@ target_compile_definitions(
           LEGCALD_EXE="$<TARGET_FILE:legcald>" LEGCAL_HUB_LINUX_EXE="$<TARGET_FILE:legcal-hub-linux>"
           LEGCAL_XIO_DIR="${PROJECT_SOURCE_DIR}/tests/data/xio-lower-body")
 
-foreach(t IN ITEMS can_fd_vcan can_sja1000 usb_gadget uhid)
+# One guest boot per path; the USB gadget's two hidapi backends get a boot each, so that ctest -j2 keeps both slots
+# busy (together they were 160-180 s of one guest). COST puts the guests first in a fresh build directory too.
+set(_hil_usb_libusb HilUsbGadgetPlugin.XioRecordingThroughHidapiLibusb)
+foreach(t IN ITEMS can_fd_vcan can_sja1000 usb_gadget usb_gadget_libusb uhid)
+  set(_guest ${t})
+  set(_filter)
+  if(t STREQUAL usb_gadget)
+    set(_filter --filter HilUsbGadget*-${_hil_usb_libusb})
+  elseif(t STREQUAL usb_gadget_libusb)
+    set(_guest usb_gadget)
+    set(_filter --filter ${_hil_usb_libusb})
+  endif()
   add_test(NAME hil.${t} COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/run.sh --bin $<TARGET_FILE:legcal_hil_tests>
-                                 --cache ${PROJECT_BINARY_DIR}/hil ${t})
+                                 --cache ${PROJECT_BINARY_DIR}/hil ${_filter} ${_guest})
   # Skipped (77) only when qemu-system-x86_64 is missing. The first run downloads the kernel and builds the
   # initramfs (cached in build/debug/hil; prepare.sh holds a lock, so parallel runs do it once).
-  set_tests_properties(hil.${t} PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300 LABELS hil)
+  set_tests_properties(hil.${t} PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300 LABELS hil COST 1000)
 endforeach()

@@ -2,8 +2,8 @@
 # A full plug-in calibration through one link: the replay fake (`legcal replay`: the firmware's linux board playing
 # a recording) as the device, legcald finding it on that link, `legcal calibrate --attach` to the end, lever arms
 # pushed, acked and read back. Then the same again with faults injected on the device's link (drop, corrupt,
-# duplicate, reorder, stall, disconnect, and bus-off on CAN): legcald must survive, and a result it calls verified
-# must be what the device holds, which a fresh boot of the device on the same NV file shows.
+# duplicate, reorder, stall, disconnect, a slow host, and bus-off on CAN): legcald must survive, and a result it
+# calls verified must be what the device holds, which a fresh boot of the device on the same NV file shows.
 #
 #   plugin.sh LEGCAL LEGCALD LEGCAL_HUB_LINUX KIND [RECORDING.csv | X-IO-EXPORT-DIR]
 #   KIND: can_fd (vcan0, CAN FD) | can_classic (the hub on can0, legcald on can1: two SJA1000s on one bus) |
@@ -49,22 +49,25 @@ case "$kind" in
   can_fd) hub_link=(--can vcan0 --can-fd); daemon_link=$'usb = false\ncan_interfaces = vcan0\ncan_fd = true'; can=1 ;;
   # 1 Mbit/s classic CAN carries one 100 Hz suit (about 2,600 frames/s), not two: real time.
   can_classic) hub_link=(--can can0); daemon_link=$'usb = false\ncan_interfaces = can1\ncan_fd = false'; can=1; speed=1 ;;
-  # The guest's one emulated CPU runs the hub, legcald and the kernel's USB or uhid stack; with the sanitized
-  # debug build it could not keep a 100 Hz hub in real time (a quarter of the instants overran, and the 18.6 s x-io
-  # recording ended before a window was whole): hub time runs at half the wall clock here.
-  hidraw | libusb) hub_link=(--usb-gadget auto); daemon_link=$'usb = true\nhid_backend = '"$kind"; speed=0.5 ;;
-  uhid) hub_link=(--uhid); daemon_link=$'usb = true\nhid_backend = hidraw'; speed=0.5 ;;
+  # The guest's one emulated CPU runs the hub, legcald and the kernel's USB or uhid stack: real time.
+  hidraw | libusb) hub_link=(--usb-gadget auto); daemon_link=$'usb = true\nhid_backend = '"$kind"; speed=1 ;;
+  uhid) hub_link=(--uhid); daemon_link=$'usb = true\nhid_backend = hidraw'; speed=1 ;;
   local) hub_link=(--hid-socket "$dir/sim/suit.hid.sock"); daemon_link="usb = false" ;;
   *) fail "unknown kind" ;;
 esac
-# A sanitized build (CI runs the debug one) is several times slower in the emulated CPU: at 2x the CAN FD hub
-# overran a third of its instants. The guest's one CPU also runs legcald's solve right before the push, so the hub
-# overruns in bursts there and SetLeverArms went unanswered within 4 x 500 ms in CI-build runs. legcald is
-# configured as for a slow host (keys of host/daemon/README.md): Acks may take 2 s, and gaps of up to 0.2 s of
-# lost samples are interpolated instead of restarting the window. Losses are still counted and printed.
+# A sanitized build (tests/hil/run.sh without LEGCAL_HIL_TOOLS runs the debug one) is several times slower in the
+# emulated CPU: at 2x the CAN FD hub overran a third of its instants, and on USB at 1x a quarter (the 18.6 s x-io
+# recording ended before a window was whole), so there the hub clock runs at half those speeds (classic CAN stays
+# at 1x). The guest's one CPU also runs legcald's solve right before the push, so the hub overruns in bursts there
+# and SetLeverArms went unanswered within 4 x 500 ms. legcald is configured as for a slow host (keys of
+# host/daemon/README.md): Acks may take 2 s, and gaps of up to 0.2 s of lost samples are interpolated instead of
+# restarting the window. Losses are still counted and printed.
 slow_guest=""
 if grep -q __asan_init "$hub" 2>/dev/null; then
-  [ "$speed" = 2 ] && speed=1
+  case "$kind" in
+    can_fd) speed=1 ;;
+    hidraw | libusb | uhid) speed=0.5 ;;
+  esac
   slow_guest=$'command_timeout_ms = 2000\nmax_interpolated_gap = 20'
 fi
 sim_dir=off
@@ -199,7 +202,11 @@ run clean attach
 
 # 2. Faults on the device's link. The daemon must live through them and tell the truth about the push.
 # Early in the recording, so that a full window fits after them even in the 18.6 s x-io one.
-faults="drop=0.003,corrupt=0.003,dup=0.005,reorder=0.005,stall=1.5:0.3,disconnect=3:0.5"
+# A slow host takes a quarter more than the 100 Hz stream needs (a SampleFrame is 2 HID reports or 2 CAN FD frames,
+# 16 classic frames): the stream fits, the bursts after a stall or with the replies do not.
+slow_host=250
+[ "$kind" = can_classic ] && slow_host=2000
+faults="drop=0.003,corrupt=0.003,dup=0.005,reorder=0.005,stall=1.5:0.3,disconnect=3:0.5,slow-host=$slow_host"
 [ "$can" -eq 1 ] && faults+=",bus-off=4.5:0.3"
 faults="${LEGCAL_PLUGIN_FAULTS:-$faults}"
 run faults new --fault "$faults" --fault-seed 7

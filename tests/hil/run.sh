@@ -8,6 +8,8 @@
 # --bin: the guest-side GoogleTest binary (default build/debug/tests/hil/legcal_hil_tests); it runs from the
 # host's / shared read-only over 9p, so it and its libraries must live on this machine's file system.
 # --cache: kernel and initramfs cache (default build/hil). LEGCAL_HIL_TIMEOUT: seconds before QEMU is killed (240).
+# LEGCAL_HIL_TOOLS: a directory with the legcal, legcald and legcal-hub-linux the plug-in cases run (tools/run test:
+# build/guest/bin, optimised); unset, they are the ones built next to the test binary.
 set -euo pipefail
 
 HERE="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
@@ -46,7 +48,14 @@ if ! command -v qemu-system-x86_64 >/dev/null; then
 fi
 [ -x "$bin" ] || { echo "tests/hil/run.sh: no test binary $bin (build legcal_hil_tests)" >&2; exit 1; }
 bin="$(cd "$(dirname "$bin")" && pwd)/$(basename "$bin")"
-case "$bin$filter" in
+tools="${LEGCAL_HIL_TOOLS:-}"
+if [ -n "$tools" ]; then
+  for exe in legcal legcald legcal-hub-linux; do
+    [ -x "$tools/$exe" ] || { echo "tests/hil/run.sh: LEGCAL_HIL_TOOLS=$tools has no $exe" >&2; exit 1; }
+  done
+  tools="$(cd "$tools" && pwd)"
+fi
+case "$bin$filter$tools" in
   *[[:space:]]*) echo "tests/hil/run.sh: the binary path and filter go on the kernel command line: no spaces" >&2; exit 1 ;;
 esac
 
@@ -54,6 +63,7 @@ kdir="$("$HERE/prepare.sh" "$cache")"
 
 append="console=ttyS0 quiet loglevel=3 panic=-1 rdinit=/init legcal_test=$test_name legcal_bin=$bin"
 [ -z "$filter" ] || append+=" legcal_filter=$filter"
+[ -z "$tools" ] || append+=" legcal_tools=$tools"
 log="$(mktemp)"
 trap 'rm -f "$log"' EXIT
 start=$(date +%s.%N)

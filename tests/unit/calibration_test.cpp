@@ -3,6 +3,7 @@
 
 #include <cmath>
 #include <limits>
+#include <vector>
 
 #include <gtest/gtest.h>
 
@@ -211,6 +212,27 @@ TEST(Calibration, NonFiniteAndTooShortWindowsAreRejected) {
   const auto r2 = host::run_pipeline<double>(short_out.rec, host::PipelineOptions<double>());
   ASSERT_TRUE(r2.has_value());
   EXPECT_EQ(r2->result.status, calib::CalibStatus::kTooFewSamples);
+}
+
+// Behind the pipeline's check the solver keeps its own: frames handed to calibrate() directly (the hub's
+// recalibration does) with a NaN anywhere get kNonFiniteInput, not a NaN result.
+TEST(Calibration, TheSolverRefusesANonFiniteFrameWithItsOwnStatus) {
+  sim::SimConfig c;
+  c.duration_s = 10.0;
+  const auto out = sim::simulate(c);
+  const auto window = host::to_frames<double>(out.rec);
+  ASSERT_TRUE(window.has_value());
+  std::vector<KinFrame<double>> frames = window->frames;
+  const auto solve = [&] {
+    return calib::calibrate<double>(Span<const KinFrame<double>>(frames.data(), frames.size()), window->rate_hz,
+                                    window->has_orientation, calib::CalibOptions<double>());
+  };
+  EXPECT_NE(solve().status, calib::CalibStatus::kNonFiniteInput);
+  frames[300].imu[2].alpha_rad_s2[1] = std::numeric_limits<double>::infinity();
+  EXPECT_EQ(solve().status, calib::CalibStatus::kNonFiniteInput);
+  frames[300].imu[2].alpha_rad_s2[1] = 0.0;
+  frames[500].imu[0].acc_mps2[0] = std::numeric_limits<double>::quiet_NaN();
+  EXPECT_EQ(solve().status, calib::CalibStatus::kNonFiniteInput);
 }
 
 TEST(Calibration, MissingImuAndIrregularTimeAreInputErrors) {

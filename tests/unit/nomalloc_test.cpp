@@ -15,6 +15,15 @@
 #include "legcal/proto/record.hpp"
 #include "legcal/sim/simulator.hpp"
 
+// GCC says __SANITIZE_ADDRESS__, clang says __has_feature(address_sanitizer).
+#if defined(LEGCAL_UNDER_ASAN)
+#define LEGCAL_UNDER_ASAN 1
+#elif defined(__has_feature)
+#if __has_feature(address_sanitizer)
+#define LEGCAL_UNDER_ASAN 1
+#endif
+#endif
+
 namespace {
 bool g_armed = false;
 [[noreturn]] void heap_used(const char* what) {
@@ -24,7 +33,7 @@ bool g_armed = false;
 }
 }  // namespace
 
-#if defined(__SANITIZE_ADDRESS__)
+#if defined(LEGCAL_UNDER_ASAN)
 // Under ASan malloc belongs to the sanitizer runtime; its allocation hook sees every malloc and operator new.
 extern "C" {
 // Declared by the sanitizer runtime (sanitizer/allocator_interface.h, which GCC does not install).
@@ -171,7 +180,7 @@ int main() {
       "no-heap run: preprocess + calibrate (auto, coupled, seel-corrected) + decimation + fusion (9D, 6D) + proto "
       "codecs: %s\n",
       failures == 0 ? "ok" : "FAILED");
-#if defined(__SANITIZE_ADDRESS__)
+#if defined(LEGCAL_UNDER_ASAN)
   (void)kHooks;
 #endif
   return failures == 0 ? 0 : 1;
