@@ -150,6 +150,9 @@ run() {  # name attach|new [fault options]
   # The first run is the plug-in calibration legcald starts by itself; later ones ask for a new window (on CAN the
   # daemon may not have noticed that the previous device went, so following "the last operation" could be stale).
   [ "$how" = attach ] && attach=(--attach)
+  # What legcald had ingested from this device before (a device it found streams at once), so that samples/s is
+  # this calibration's.
+  "$legcal" status --device "$serial" --json >"$dir/$name.before.json" 2>/dev/null || true
   t0=$(date +%s.%N)
   # The recording ends (and the device with it) long before this: a hang here is a daemon that never gave up.
   timeout 150 "$legcal" calibrate "${attach[@]}" --device "$serial" --json --quiet >"$dir/$name.json" || rc=$?
@@ -160,17 +163,22 @@ run() {  # name attach|new [fault options]
   # One python3 for everything the run's two answers say (each start is a second or so in the emulated CPU):
   # the LEGCAL-PLUGIN line, then outcome, acked, message, and the pushed record and result as files.
   local summary line outcome acked message
-  summary="$(python3 - "$dir/$name.json" "$dir/$name.status.json" "$dir/$name" "$kind" "$name" "$rc" "$t0" "$t1" <<'PY'
+  summary="$(python3 - "$dir/$name.json" "$dir/$name.status.json" "$dir/$name" "$kind" "$name" "$rc" "$t0" "$t1" \
+    "$dir/$name.before.json" <<'PY'
 import json, sys
-res, stat, base, kind, name, rc, t0, t1 = sys.argv[1:9]
+res, stat, base, kind, name, rc, t0, t1, before = sys.argv[1:10]
 j = json.load(open(res))
 s = json.load(open(stat))["status"][0]
+try:
+    s0 = json.load(open(before))["status"][0]["ingest"]["samples"]
+except (OSError, ValueError, LookupError, TypeError):
+    s0 = 0
 o = j["outcome"]
 wall = float(t1) - float(t0)
 link = " ".join("%s=%s" % (k, s["link_stats"][k]) for k in ("packets_rx", "bad_crc", "lost_packets", "duplicates", "late"))
 ing = " samples=%s lost=%s interpolated=%s" % tuple(s["ingest"][k] for k in ("samples", "lost", "interpolated"))
 print("LEGCAL-PLUGIN kind=%s run=%s outcome=%s rc=%s wall_s=%.1f samples_per_s=%.0f %s%s restarts=%s" % (
-    kind, name, o["outcome"], rc, wall, s["ingest"]["samples"] / wall, link, ing, o.get("window_restarts", 0)))
+    kind, name, o["outcome"], rc, wall, (s["ingest"]["samples"] - s0) / wall, link, ing, o.get("window_restarts", 0)))
 print(o["outcome"])
 print(o.get("acked"))
 print(" ".join(str(o.get("message", "")).split()))
