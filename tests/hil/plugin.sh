@@ -29,6 +29,13 @@ trap cleanup EXIT
 [ -n "${LEGCAL_PLUGIN_KEEP:-}" ] && trap - EXIT
 fail() {
   echo "FAIL (plugin $kind): $*" >&2
+  # A daemon that is gone says how (an exit status above 128 is a signal) and the kernel may say why.
+  if [ "${daemon_pid:-0}" -gt 0 ] && ! kill -0 "$daemon_pid" 2>/dev/null; then
+    local drc=0
+    wait "$daemon_pid" 2>/dev/null || drc=$?
+    echo "legcald (pid $daemon_pid) is gone: exit status $drc" >&2
+    dmesg 2>/dev/null | tail -n 5 >&2 || true
+  fi
   for f in "$dir"/legcald.log "$dir"/hub*.log; do
     [ -f "$f" ] && { echo "--- $(basename "$f") ---" >&2; tail -n 25 "$f" >&2; }
   done

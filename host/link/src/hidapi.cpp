@@ -68,7 +68,9 @@ std::string narrow(const wchar_t* w) {
 /// enumerate_hid).
 std::atomic<int> g_open_devices[2] = {0, 0};
 std::mutex g_reinit;
-int backend_index(HidBackend b) { return b == HidBackend::kHidraw ? 0 : 1; }
+int backend_index(HidBackend b) {
+  return b == HidBackend::kHidraw ? 0 : 1;
+}
 
 class HidapiTransport final : public ReportTransport {
  public:
@@ -76,15 +78,21 @@ class HidapiTransport final : public ReportTransport {
       : api_(api), backend_(backend), path_(std::move(path)) {}
   ~HidapiTransport() override { close(); }
   Expected<void, LinkFailure> open() override {
+    // hidapi's global error string (hid_error(NULL)) is freed and replaced by every hid_init, hid_enumerate and
+    // failed hid_open_path in the process: read it under the same lock, or another thread's bus scan may free it
+    // mid-read (a reopen failing right after an unplug while the manager scans the bus).
+    std::string why;
     {
       const std::lock_guard<std::mutex> lock(g_reinit);
       dev_ = api_->open_path(path_.c_str());
       if (dev_ != nullptr) {
         ++g_open_devices[backend_index(backend_)];
+      } else {
+        why = narrow(api_->error(nullptr));
       }
     }
     if (dev_ == nullptr) {
-      return fail(LinkError::kOpenFailed, "hid_open_path '" + path_ + "' failed: " + narrow(api_->error(nullptr)) +
+      return fail(LinkError::kOpenFailed, "hid_open_path '" + path_ + "' failed: " + why +
                                               " (permission? see host/daemon/dist/70-legcal.rules)");
     }
     return {};
