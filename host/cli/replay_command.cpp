@@ -42,6 +42,41 @@ void forward_signal(int sig) {
   }
 }
 
+/// From construction on, SIGINT and SIGTERM are held (blocked) and, once unblock() is called, forwarded to g_child
+/// instead of ending this process: one that arrives while the temporary window is written or around the fork is
+/// neither lost nor kills us with the hub left running and the window left on disk. restore_in_child() puts back
+/// the caller's dispositions and mask before exec (an ignored SIGINT under nohup stays ignored); the destructor
+/// does the same for this process.
+class StopSignals {
+ public:
+  StopSignals() {
+    sigset_t stop;
+    sigemptyset(&stop);
+    sigaddset(&stop, SIGINT);
+    sigaddset(&stop, SIGTERM);
+    ::sigprocmask(SIG_BLOCK, &stop, &old_mask_);
+    struct sigaction sa {};
+    sa.sa_handler = forward_signal;
+    sigemptyset(&sa.sa_mask);
+    ::sigaction(SIGINT, &sa, &old_int_);
+    ::sigaction(SIGTERM, &sa, &old_term_);
+  }
+  ~StopSignals() { restore_in_child(); }
+  StopSignals(const StopSignals&) = delete;
+  StopSignals& operator=(const StopSignals&) = delete;
+  void unblock() { ::sigprocmask(SIG_SETMASK, &old_mask_, nullptr); }
+  void restore_in_child() {
+    ::sigaction(SIGINT, &old_int_, nullptr);
+    ::sigaction(SIGTERM, &old_term_, nullptr);
+    unblock();
+  }
+
+ private:
+  sigset_t old_mask_{};
+  struct sigaction old_int_ {};
+  struct sigaction old_term_ {};
+};
+
 /// --hub, then $LEGCAL_HUB_LINUX, then legcal-hub-linux beside this executable, then $PATH.
 std::string find_hub(const std::string& given) {
   if (!given.empty()) {
@@ -105,6 +140,7 @@ int run_replay(const ReplayArgs& a) {
   std::string path = a.window_out;
   bool temporary = false;
   std::string error;
+  StopSignals stop_signals;
   if (path.empty()) {
     const char* tmp = std::getenv("TMPDIR");
     std::string tmpl = std::string(tmp != nullptr && *tmp != '\0' ? tmp : "/tmp") + "/legcal-replay-XXXXXX";
@@ -137,22 +173,22 @@ int run_replay(const ReplayArgs& a) {
   }
   argv.push_back(nullptr);
   const pid_t pid = ::fork();
-  if (pid < 0) {
-    std::fprintf(stderr, "legcal replay: fork: %s\n", std::strerror(errno));
-    return 1;
-  }
   if (pid == 0) {
+    stop_signals.restore_in_child();
     ::execvp(argv[0], argv.data());
     std::fprintf(stderr, "legcal replay: cannot run %s: %s (build legcal-hub-linux, or say where with --hub)\n",
                  argv[0], std::strerror(errno));
     std::_Exit(127);
   }
+  if (pid < 0) {
+    std::fprintf(stderr, "legcal replay: fork: %s\n", std::strerror(errno));
+    if (temporary) {
+      ::unlink(path.c_str());
+    }
+    return 1;
+  }
   g_child = pid;
-  struct sigaction sa {};
-  sa.sa_handler = forward_signal;
-  sigemptyset(&sa.sa_mask);
-  ::sigaction(SIGINT, &sa, nullptr);
-  ::sigaction(SIGTERM, &sa, nullptr);
+  stop_signals.unblock();  // a signal held since the window was written goes to the hub now
   int status = 0;
   while (::waitpid(pid, &status, 0) < 0 && errno == EINTR) {
   }
@@ -187,8 +223,8 @@ int run_import_xio(const XioArgs& a) {
     std::printf("%c: %s, %zu samples at %.1f Hz\n", io::kImuLetters[s], st.folders[s].c_str(), st.rows[s],
                 st.rate_hz[s]);
   }
-  std::printf("wrote %zu samples at %.0f Hz (%.2f s common to all three; largest gap %zu samples) to %s\n",
-              rec->size(), a.options.rate_hz, st.duration_s, st.largest_gap_samples, a.out.c_str());
+  std::printf("wrote %zu samples at %.0f Hz (%.2f s common to all three; largest gap %zu samples) to %s\n", rec->size(),
+              a.options.rate_hz, st.duration_s, st.largest_gap_samples, a.out.c_str());
   return 0;
 }
 

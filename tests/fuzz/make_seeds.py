@@ -127,3 +127,15 @@ write("fuzz_hub_commands", "session_reports",
 far = bytearray(golden["frame_set_lever_arms"])
 struct.pack_into("<f", far, 6 + 13, 0.9)
 write("fuzz_hub_commands", "out_of_bounds", packet_step(bytes(far)) + packet_step(golden["frame_get_lever_arms"]))
+
+# The hidraw bus scan (fuzz_hidraw_sysfs.cpp): a length byte, that much uevent text, then a report descriptor.
+def hidraw_input(uevent, descriptor):
+    return bytes([len(uevent)]) + uevent + descriptor
+
+
+hub_descriptor = bytes.fromhex("0600ff0901a101")  # the opening of proto::kHidReportDescriptor
+write("fuzz_hidraw_sysfs", "hub",
+      hidraw_input(b"DRIVER=hid-generic\nHID_ID=0003:00001209:0000CA1B\nHID_NAME=legcal hub\n"
+                   b"HID_PHYS=usb-dummy_hcd.0-1/input0\nHID_UNIQ=LC-0042\n", hub_descriptor))
+write("fuzz_hidraw_sysfs", "mouse_long_item",
+      hidraw_input(b"HID_ID=0005:0000045E:000002E0\nHID_UNIQ=\n", bytes.fromhex("fe0210aabb0701000000050109")))

@@ -4,8 +4,8 @@
 find_package(Threads REQUIRED)
 add_executable(legcal_hil_tests can_vcan_test.cpp can_sja1000_test.cpp usb_gadget_test.cpp uhid_test.cpp
                                 plugin_test.cpp)
-target_link_libraries(legcal_hil_tests PRIVATE legcal_hal_linux legcal::common GTest::gtest_main Threads::Threads
-                      legcal_warnings)
+target_link_libraries(legcal_hil_tests PRIVATE legcal_hal_linux legcal_host_link legcal::common GTest::gtest_main
+                      Threads::Threads legcal_warnings)
 # The plug-in cases run legcald, legcal and the replay fake in the guest (tests/hil/plugin.sh).
 add_dependencies(legcal_hil_tests legcal legcald legcal-hub-linux)
 target_compile_definitions(

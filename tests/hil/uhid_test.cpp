@@ -7,6 +7,7 @@
 #include <cstdio>
 #include <cstring>
 #include <memory>
+#include <random>
 #include <string>
 #include <thread>
 
@@ -19,6 +20,7 @@
 
 #include "hil_util.hpp"
 #include "legcal/hal/linux/uhid_endpoint.hpp"
+#include "legcal/link/hidapi.hpp"
 #include "legcal/proto/frame.hpp"
 #include "legcal/proto/hid.hpp"
 
@@ -48,13 +50,13 @@ ssize_t read_report(int fd, std::uint8_t* buf, std::size_t size, int timeout_ms)
   return n <= 0 ? n : ::read(fd, buf, size);
 }
 
-std::unique_ptr<UhidEndpoint> make_device() {
+std::unique_ptr<UhidEndpoint> make_device(const char* uniq = "HIL0001") {
   hal::linux_port::UhidConfig cfg;
   cfg.report_descriptor =
       Span<const std::uint8_t>(proto::kHidReportDescriptor.data(), proto::kHidReportDescriptor.size());
   cfg.vendor_id = kVid;
   cfg.product_id = kPid;
-  cfg.uniq = "HIL0001";
+  cfg.uniq = uniq;
   int err = 0;
   auto d = UhidEndpoint::create(cfg, "/dev/uhid", &err);
   EXPECT_TRUE(d.has_value()) << hal::to_string(d.error()) << " errno " << err;
@@ -219,6 +221,62 @@ TEST(HilUhid, ProtocolFramesAndDisconnect) {
   EXPECT_LT(r, 0);
   ::close(fd);
   EXPECT_TRUE(wait_until([&] { return !exists(path); }, 5.0)) << path << " still there";
+}
+
+// legcald's hidraw bus scan while hub devices come and go as fast as the kernel makes them. hidapi 0.13.1's
+// hid_enumerate crashed here (strlen of the NULL uevent of a device removed mid-scan: hidraw_sysfs.hpp); the scan
+// legcald uses must neither crash nor list anything but the hub's ids, and must see the devices that stay a while.
+TEST(HilUhid, HidrawScanSurvivesDevicesVanishingMidScan) {
+  HIL_REQUIRE(exists("/dev/uhid"), "/dev/uhid (module uhid)");
+  const auto none_listed = [] {
+    const auto list = link::enumerate_hid(link::HidBackend::kHidraw, kVid, kPid);
+    return list && list->empty();
+  };
+  ASSERT_TRUE(wait_until(none_listed, 5.0)) << "an earlier case's device is still listed";
+  constexpr int kDevices = 150;
+  std::atomic<bool> done{false};
+  std::atomic<int> created{0};
+  std::thread churn([&] {
+    std::mt19937 rng(20261218U);
+    std::uniform_int_distribution<int> hold_ms(0, 30);
+    for (int i = 0; i < kDevices; ++i) {
+      char uniq[16];
+      std::snprintf(uniq, sizeof uniq, "CHURN%03d", i);
+      if (auto dev = make_device(uniq)) {
+        ++created;
+        std::this_thread::sleep_for(std::chrono::milliseconds(hold_ms(rng)));
+      }  // destroyed here: UHID_DESTROY removes the hidraw node while the other thread scans
+    }
+    done = true;
+  });
+  long scans = 0;
+  long seen = 0;
+  long errors = 0;
+  std::string first_error;
+  while (!done.load()) {
+    const auto list = link::enumerate_hid(link::HidBackend::kHidraw, kVid, kPid);
+    ++scans;
+    if (!list) {
+      ++errors;
+      first_error = list.error().message;
+      continue;
+    }
+    for (const link::HidDeviceEntry& e : *list) {
+      EXPECT_EQ(e.path.rfind("/dev/hidraw", 0), 0U) << e.path;
+      EXPECT_EQ(e.vid, kVid);
+      EXPECT_EQ(e.pid, kPid);
+      EXPECT_EQ(e.serial.rfind("CHURN", 0), 0U) << e.serial;
+      ++seen;
+    }
+  }
+  churn.join();
+  std::printf("[hil] hidraw churn: %d of %d devices made, %ld scans, %ld listings, %ld errors\n", created.load(),
+              kDevices, scans, seen, errors);
+  EXPECT_EQ(created.load(), kDevices);
+  EXPECT_EQ(errors, 0) << first_error;
+  EXPECT_GT(seen, 0) << "no scan ever saw a device";
+  // Once the last device is gone, no scan lists it.
+  EXPECT_TRUE(wait_until(none_listed, 5.0));
 }
 
 }  // namespace

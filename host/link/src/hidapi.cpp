@@ -7,6 +7,7 @@
 #include <dlfcn.h>
 #include <hidapi/hidapi.h>
 
+#include "legcal/link/hidraw_sysfs.hpp"
 #include "legcal/proto/hid.hpp"
 
 namespace legcal::link {
@@ -155,6 +156,18 @@ Expected<std::vector<HidDeviceEntry>, LinkFailure> enumerate_hid(HidBackend back
   if (!api) {
     return make_unexpected(api.error());
   }
+  // usage_page is 0 where the report descriptor could not be read; such an interface is kept.
+  const auto ours = [](std::uint16_t usage_page) { return usage_page == 0 || usage_page == proto::kHidUsagePage; };
+  std::vector<HidDeviceEntry> out;
+  if (backend == HidBackend::kHidraw) {
+    // Not hid_enumerate: hidapi 0.13.1's crashes on a device removed mid-scan (hidraw_sysfs.hpp says how).
+    for (HidDeviceEntry& e : scan_hidraw_sysfs("/sys/class/hidraw", "/dev", vid, pid)) {
+      if (ours(e.usage_page)) {
+        out.push_back(std::move(e));
+      }
+    }
+    return out;
+  }
   const std::lock_guard<std::mutex> lock(g_reinit);
   if (backend == HidBackend::kLibusb && g_open_devices[1].load() == 0) {
     // libusb keeps its device list from udev's hotplug events: on a host without udevd (a container, the HIL
@@ -163,11 +176,9 @@ Expected<std::vector<HidDeviceEntry>, LinkFailure> enumerate_hid(HidBackend back
     (void)(*api)->exit();
     (void)(*api)->init();
   }
-  std::vector<HidDeviceEntry> out;
   hid_device_info* list = (*api)->enumerate(vid, pid);
   for (const hid_device_info* d = list; d != nullptr; d = d->next) {
-    // usage_page is 0 where a backend cannot read the report descriptor; such an interface is kept.
-    if (d->usage_page != 0 && d->usage_page != proto::kHidUsagePage) {
+    if (!ours(d->usage_page)) {
       continue;
     }
     HidDeviceEntry e;
