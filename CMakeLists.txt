@@ -25,9 +25,16 @@ endif()
 
 include(tools/cmake/LegcalWarnings.cmake)
 
+option(LEGCAL_UBSAN_POINTER_CHECKS "With LEGCAL_SANITIZE: keep UBSan's pointer checks (alignment, null, ...)" ON)
 if(LEGCAL_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer)
   add_link_options(-fsanitize=address,undefined)
+  # UBSan's pointer checks instrument every Eigen element access: in the Eigen-heavy translation units they cost as
+  # much compile time as everything else together. The debug preset drops them (ASan still stops the bad access
+  # they would name, and Eigen asserts its own alignment); the fuzz preset keeps them on every decoder.
+  if(NOT LEGCAL_UBSAN_POINTER_CHECKS)
+    add_compile_options(${LEGCAL_NO_UBSAN_POINTER_CHECKS})
+  endif()
 endif()
 
 # Coverage instrumentation everywhere, so libFuzzer sees inside host/io too; only the fuzz targets link its main.

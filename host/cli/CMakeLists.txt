@@ -10,3 +10,4 @@ target_compile_definitions(legcal PRIVATE LEGCAL_SOURCE_DIR="${PROJECT_SOURCE_DI
 # CLI11 and nlohmann/json are most of each command file's compile time (about 20 s a file in the sanitized debug
 # build): parsed once per build for the whole target.
 target_precompile_headers(legcal PRIVATE <CLI/CLI.hpp> <nlohmann/json.hpp>)
+legcal_glue_target(legcal)

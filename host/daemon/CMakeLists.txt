@@ -9,6 +9,7 @@ target_precompile_headers(legcal_daemon_core PRIVATE <nlohmann/json.hpp> <spdlog
 
 add_executable(legcald src/main.cpp)
 target_link_libraries(legcald PRIVATE legcal_daemon_core CLI11::CLI11 legcal_warnings)
+legcal_glue_target(legcald)
 
 add_library(legcal_control_client STATIC src/client.cpp)
 target_include_directories(legcal_control_client PUBLIC include)

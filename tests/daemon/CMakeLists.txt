@@ -3,4 +3,5 @@
 add_executable(legcal_daemon_tests session_test.cpp daemon_test.cpp hidraw_sysfs_test.cpp)
 target_link_libraries(legcal_daemon_tests PRIVATE legcal_daemon_core legcal_control_client legcal_sim GTest::gtest_main
                       legcal_warnings)
+legcal_glue_target(legcal_daemon_tests)
 gtest_discover_tests(legcal_daemon_tests DISCOVERY_TIMEOUT 60 TEST_PREFIX daemon.)

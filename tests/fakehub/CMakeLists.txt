@@ -6,3 +6,4 @@ target_link_libraries(legcal_fake_hub_lib PUBLIC legcal_host_link legcal_sim PRI
 
 add_executable(legcal_fake_hub main.cpp)
 target_link_libraries(legcal_fake_hub PRIVATE legcal_fake_hub_lib CLI11::CLI11 legcal_warnings)
+legcal_glue_target(legcal_fake_hub)
