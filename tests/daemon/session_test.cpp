@@ -8,8 +8,8 @@
 #include <fstream>
 #include <sstream>
 
-#include <gtest/gtest.h>
 #include <fcntl.h>
+#include <gtest/gtest.h>
 #include <signal.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -390,6 +390,52 @@ TEST_F(SessionTest, NoAnswerAtAllTimesOutAfterRetries) {
   }
   EXPECT_EQ(sets, 3U);  // one attempt + command_retries
   EXPECT_EQ(outcome()["outcome"], "timeout");
+}
+
+// A CAN hub whose link had no room for the record Nacks the read-back busy (fw::Hub); that is no mismatch and no
+// failure yet: asked again once the hub's queues have had time to drain.
+TEST_F(SessionTest, ReadBackNackedBusyIsAskedAgainALittleLaterThenVerified) {
+  connect();
+  fill_and_solve();
+  tick();
+  link::Packet set = link.take();
+  session->on_packet(hub_packet(proto::Ack{proto::MsgId::kSetLeverArms, set.seq, 0}), now);
+  tick();
+  link::Packet get1 = link.take();
+  ASSERT_EQ(get1.id, proto::MsgId::kGetLeverArms);
+  session->on_packet(hub_packet(proto::Nack{proto::MsgId::kGetLeverArms, get1.seq, proto::NackReason::kBusy, 0}), now);
+  EXPECT_EQ(state(), "verifying");
+  tick(50000);
+  EXPECT_TRUE(link.sent.empty()) << "asked again at once, into the same full queue";
+  tick(60000);
+  link::Packet get2 = link.take();
+  ASSERT_EQ(get2.id, proto::MsgId::kGetLeverArms);
+  session->on_packet(hub_packet(link::decode<proto::SetLeverArms>(set)->record), now);
+  session->on_packet(hub_packet(proto::Ack{proto::MsgId::kGetLeverArms, get2.seq, 0}), now);
+  EXPECT_EQ(outcome()["outcome"], "verified");
+}
+
+TEST_F(SessionTest, ReadBackBusyEveryTimeFailsAfterTheRetriesAndSaysBusy) {
+  connect();
+  fill_and_solve();
+  tick();
+  link::Packet set = link.take();
+  session->on_packet(hub_packet(proto::Ack{proto::MsgId::kSetLeverArms, set.seq, 0}), now);
+  int gets = 0;
+  for (int i = 0; i < 10 && state() == "verifying"; ++i) {
+    tick(150000);
+    while (!link.sent.empty()) {
+      link::Packet get = link.take();
+      ASSERT_EQ(get.id, proto::MsgId::kGetLeverArms);
+      ++gets;
+      session->on_packet(hub_packet(proto::Nack{proto::MsgId::kGetLeverArms, get.seq, proto::NackReason::kBusy, 0}),
+                         now);
+    }
+  }
+  EXPECT_EQ(gets, 3);  // one attempt + command_retries
+  EXPECT_EQ(outcome()["outcome"], "verify_failed");
+  EXPECT_NE(outcome()["message"].get<std::string>().find("busy"), std::string::npos);
+  EXPECT_EQ(session->status()["current"]["source"], "default");
 }
 
 TEST_F(SessionTest, ReadBackMismatchFails) {

@@ -192,6 +192,9 @@ print(" ".join(str(o.get("message", "")).split()))
 if o["outcome"] == "verified":
     open(base + ".pushed", "w").write(o["record"]["record_hex"] + "\n")
     open(base + ".result.json", "w").write(json.dumps(o.get("result")))
+elif o.get("acked") and "record" in o:
+    # The hub acked the record but the read-back did not confirm it: the hub may hold it.
+    open(base + ".acked", "w").write(o["record"]["record_hex"] + "\n")
 PY
 )" || fail "$name: cannot read the answers"
   { read -r line; read -r outcome; read -r acked; read -r message || true; } <<<"$summary"  # $() ate an empty message
@@ -228,11 +231,14 @@ run faults new --fault "$faults" --fault-seed 7
 "$legcal" devices >/dev/null || fail "legcald is gone after the faults"
 
 # 3. A fresh boot of the device on the same NV, read by a fresh legcald with an empty state directory (nothing
-# cached): what the device holds is what the daemon last called verified.
+# cached): what the device holds is what the daemon last called verified, or, when the faults run's record was
+# acked but not confirmed by its read-back (the outcome said so), possibly that one. Never anything else.
+also=""
 if [ "$LAST_OUTCOME" = verified ]; then
   expect="$(cat "$dir/faults.pushed")"
 else
   expect="$(cat "$dir/clean.pushed")"
+  [ -f "$dir/faults.acked" ] && also="$(cat "$dir/faults.acked")"
 fi
 kill -TERM "$daemon_pid"
 wait "$daemon_pid" 2>/dev/null || true
@@ -247,6 +253,11 @@ for _ in $(seq 100); do
   [ -n "$held" ] && [ "$held" != None ] && break
   sleep 0.1
 done
-[ "$held" = "$expect" ] || fail "the rebooted device holds a different record than the one reported verified"
-echo "LEGCAL-PLUGIN kind=$kind readback=ok"
+if [ "$held" = "$expect" ]; then
+  echo "LEGCAL-PLUGIN kind=$kind readback=ok"
+elif [ -n "$also" ] && [ "$held" = "$also" ]; then
+  echo "LEGCAL-PLUGIN kind=$kind readback=ok (the record acked but unconfirmed in the faults run)"
+else
+  fail "the rebooted device holds a different record than the one reported verified"
+fi
 stop_hub

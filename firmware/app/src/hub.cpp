@@ -48,13 +48,14 @@ Hub::Hub(hal::Clock& clock, const std::array<Imu*, kImuCount>& imus, Link& link,
 }
 
 template <typename M>
-void Hub::send(const M& m) noexcept {
+bool Hub::send(const M& m) noexcept {
   const auto sent = send_message(link_, m);
   if (!sent && sent.error() == LinkError::kEncode) {
     // Every message fits a packet by construction: failing to encode one is a broken invariant.
     internal_error_ = true;
     ++stats_.internal_errors;
   }
+  return sent.has_value();
 }
 
 void Hub::start() noexcept {
@@ -227,9 +228,9 @@ void Hub::sample() noexcept {
                      : s.filter->update(vec(reading.gyr_rad_s), vec(reading.acc_mps2)));
         }
       }
-      const auto u = reading.mag_valid ? s.filter->update(vec(reading.gyr_rad_s), vec(reading.acc_mps2),
-                                                          vec(reading.mag_ut))
-                                       : s.filter->update(vec(reading.gyr_rad_s), vec(reading.acc_mps2));
+      const auto u = reading.mag_valid
+                         ? s.filter->update(vec(reading.gyr_rad_s), vec(reading.acc_mps2), vec(reading.mag_ut))
+                         : s.filter->update(vec(reading.gyr_rad_s), vec(reading.acc_mps2));
       (void)u;  // a non-finite sample is skipped by the filter; the clipping flag already tells
       const Quat<float> q = s.filter->heading_valid() ? s.filter->quat_9d() : s.filter->quat_6d();
       out.quat_wxyz = {q.w(), q.x(), q.y(), q.z()};
@@ -315,8 +316,8 @@ void Hub::finish_recalibration() noexcept {
   value |= stored ? (1U << 8U) : 0U;
   value |= static_cast<std::uint32_t>(hundredths(r.excitation_hip)) << 16U;
   value |= static_cast<std::uint32_t>(hundredths(r.excitation_knee)) << 24U;
-  event(proto::EventCode::kRecalibrationDone, proto::kNoImu, r.ok() ? proto::Severity::kInfo : proto::Severity::kWarning,
-        static_cast<std::int32_t>(value));
+  event(proto::EventCode::kRecalibrationDone, proto::kNoImu,
+        r.ok() ? proto::Severity::kInfo : proto::Severity::kWarning, static_cast<std::int32_t>(value));
   send(rec);
 }
 
@@ -385,14 +386,22 @@ void Hub::on_packet(const proto::PacketView& p) noexcept {
       ack(p);
       return;
     }
+    // The answer of these two is the message before the Ack. When the link has no room for it, an Ack alone would
+    // tell the host "here it was" about a record that never left: Nack busy, and the host asks again.
     case MsgId::kGetDeviceInfo: {
-      send(device_info());
-      ack(p);
+      if (send(device_info())) {
+        ack(p);
+      } else {
+        nack(p, NackReason::kBusy);
+      }
       return;
     }
     case MsgId::kGetLeverArms: {
-      send(lever_);
-      ack(p);
+      if (send(lever_)) {
+        ack(p);
+      } else {
+        nack(p, NackReason::kBusy);
+      }
       return;
     }
     case MsgId::kSetLeverArms: {

@@ -14,37 +14,49 @@ Expected<void, LinkError> CanLink::send_packet(proto::MsgId id, Span<std::uint8_
     return make_unexpected(LinkError::kEncode);
   }
   drain();
-  if (seg->frame_count() > kTxQueueFrames - count_) {
+  const bool stream = id == proto::MsgId::kSampleFrame;
+  if (seg->frame_count() > (stream ? stream_.room() : control_.room())) {
     ++stats_.packets_dropped;
     return make_unexpected(LinkError::kQueueFull);
   }
   proto::CanFrame f;
   while (seg->next(&f)) {
-    queue_[(head_ + count_) % kTxQueueFrames] = f;
-    ++count_;
+    if (stream) {
+      stream_.push(f);
+    } else {
+      control_.push(f);
+    }
   }
   ++stats_.packets_sent;
   drain();
   return {};
 }
 
-void CanLink::drain() noexcept {
-  while (count_ > 0) {
-    const auto sent = port_.send(queue_[head_]);
+template <std::size_t N>
+bool CanLink::drain(FrameRing<N>& ring) noexcept {
+  while (ring.count > 0) {
+    const auto sent = port_.send(ring.front());
     if (!sent) {
       if (sent.error() == hal::Error::kBusy) {
-        return;  // the controller's mailboxes are full: the rest goes out on a later poll
+        return false;  // the controller's mailboxes are full: the rest goes out on a later poll
       }
       ++stats_.port_errors;
       connected_ = sent.error() != hal::Error::kDisconnected;
       // Bus-off or a dead port: what is queued would be stale by the time the bus is back.
       stats_.packets_dropped += 1;
-      count_ = 0;
-      return;
+      stream_.count = 0;
+      control_.count = 0;
+      return false;
     }
     connected_ = true;
-    head_ = (head_ + 1) % kTxQueueFrames;
-    --count_;
+    ring.pop();
+  }
+  return true;
+}
+
+void CanLink::drain() noexcept {
+  if (drain(control_)) {
+    (void)drain(stream_);
   }
 }
 

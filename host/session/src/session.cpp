@@ -32,6 +32,10 @@ const char* to_string(OpState s) noexcept {
 
 namespace {
 
+// A GetLeverArms Nacked busy (the hub's link had no room for the record) is asked again after this long: a CAN
+// hub's queues drain in a few ms at 1 Mbit/s, and a slow host's in tens.
+constexpr std::uint64_t kBusyRetryUs = 100000;
+
 const char* nack_text(proto::NackReason r) {
   switch (r) {
     case proto::NackReason::kUnknownCommand: return "unknown_command";
@@ -577,6 +581,10 @@ void Session::complete_locked(Answer a, const proto::Ack* ack, const proto::Nack
         device_record_ = *received_record_;
         doc_["current"] = record_to_json(*device_record_);
         save_locked();
+      } else if (a == Answer::kNack && nack->reason == proto::NackReason::kBusy &&
+                 o.attempts <= config_.command_retries) {
+        outstanding_ = o;  // as for kVerify below
+        outstanding_->deadline_us = now_us + kBusyRetryUs;
       }
       break;
     case Purpose::kStartStream:
@@ -618,7 +626,11 @@ void Session::complete_locked(Answer a, const proto::Ack* ack, const proto::Nack
       }
       break;
     case Purpose::kVerify:
-      if (a == Answer::kAck && received_record_bytes_ == pushing_bytes_) {
+      if (a == Answer::kNack && nack->reason == proto::NackReason::kBusy && o.attempts <= config_.command_retries) {
+        // The hub had no room on its link for the record (a slow host or a full bus): ask again a little later.
+        outstanding_ = o;
+        outstanding_->deadline_us = now_us + kBusyRetryUs;
+      } else if (a == Answer::kAck && received_record_bytes_ == pushing_bytes_) {
         device_record_ = *pushing_;
         doc_["current"] = record_to_json(*device_record_);
         finish_locked(OpState::kDone, "verified", "", now_us);
@@ -1081,11 +1093,16 @@ ordered_json Session::status() const {
   if (info_) {
     j["device"] = device_info_to_json(*info_);
   }
-  j["ingest"] = {
-      {"samples", samples_},           {"lost", lost_samples_},           {"interpolated", interpolated_samples_},
-      {"time_jumps", time_jumps_},     {"late", late_samples_},           {"unusable", unusable_samples_},
-      {"bad_messages", bad_messages_}, {"stray_answers", stray_answers_}, {"events", events_},
-      {"stream_restarts", stream_restarts_}};
+  j["ingest"] = {{"samples", samples_},
+                 {"lost", lost_samples_},
+                 {"interpolated", interpolated_samples_},
+                 {"time_jumps", time_jumps_},
+                 {"late", late_samples_},
+                 {"unusable", unusable_samples_},
+                 {"bad_messages", bad_messages_},
+                 {"stray_answers", stray_answers_},
+                 {"events", events_},
+                 {"stream_restarts", stream_restarts_}};
   j["link_stats"] = {{"packets_rx", link_stats_.packets_rx},
                      {"packets_tx", link_stats_.packets_tx},
                      {"units_rx", link_stats_.units_rx},

@@ -21,9 +21,9 @@ inline constexpr std::uint8_t kFwMinor = 1;
 inline constexpr std::uint16_t kFwPatch = 0;
 
 enum class StorageError : std::uint8_t {
-  kEmpty,    ///< no valid record (blank device or every slot corrupt)
-  kIo,       ///< the storage device failed
-  kVerify,   ///< read-back differed from what was written
+  kEmpty,   ///< no valid record (blank device or every slot corrupt)
+  kIo,      ///< the storage device failed
+  kVerify,  ///< read-back differed from what was written
 };
 
 /// Where the hub keeps its lever-arm record (firmware/storage's A/B slot store behind it on every board).
@@ -48,7 +48,7 @@ struct BoardInfo {
 
 struct HubStats {
   std::uint32_t samples = 0;
-  std::uint32_t overruns = 0;    ///< sample instants skipped because tick() came too late
+  std::uint32_t overruns = 0;     ///< sample instants skipped because tick() came too late
   std::uint32_t stale_reads = 0;  ///< a chip had no new sample at the instant (previous one reused)
   std::uint32_t commands = 0;
   std::uint32_t nacks = 0;
@@ -107,8 +107,9 @@ class Hub final : public PacketSink {
   void nack(const proto::PacketView& p, proto::NackReason reason, std::uint16_t detail = 0) noexcept;
   void event(proto::EventCode code, std::uint8_t imu, proto::Severity severity, std::int32_t value) noexcept;
   void log(proto::Severity level, const char* text) noexcept;
+  /// Sends m; false when the link had no room for it (a busy host or bus: the link counts the drop).
   template <typename M>
-  void send(const M& m) noexcept;
+  bool send(const M& m) noexcept;
   [[nodiscard]] std::uint32_t period_us() const noexcept { return 1000000U / config_.sample_rate_hz; }
   [[nodiscard]] std::uint32_t unix_time_s() const noexcept;
 

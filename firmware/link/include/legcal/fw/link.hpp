@@ -97,10 +97,18 @@ class HidLink final : public Link {
 };
 
 /// CAN / CAN FD: packets segmented into frames (proto/can.hpp), queued whole, drained as the controller takes
-/// them, so a burst (a LeverArms record is 20 classic frames) never leaves a half-sent packet on the bus.
+/// them, so a burst (a LeverArms record is 23 classic frames) never leaves a half-sent packet on the bus.
+///
+/// Two queues: the stream (SampleFrames) and everything else (answers, records, events, logs). The controller is
+/// fed from the second first, frame by frame: with one FIFO, a host or bus that could not keep up left the queue
+/// full of samples, a LeverArms record found no room while the small Ack after it did, and a read-back never
+/// completed (seen in the HIL run on the emulated SJA1000 with a slow host). Frames of different identifiers may
+/// interleave on CAN: the host reassembles per identifier. Within each queue the order is kept, so a record still
+/// arrives before the Ack that answers for it.
 class CanLink final : public Link {
  public:
-  static constexpr std::size_t kTxQueueFrames = 48;  ///< two SampleFrames in classic CAN, plus an answer
+  static constexpr std::size_t kStreamQueueFrames = 32;   ///< two SampleFrames in classic CAN
+  static constexpr std::size_t kControlQueueFrames = 32;  ///< a LeverArms record and its Ack in classic CAN
 
   CanLink(hal::CanPort& port, std::uint8_t node_id, proto::CanFormat format) noexcept
       : port_(port), node_id_(node_id), format_(format) {}
@@ -111,18 +119,36 @@ class CanLink final : public Link {
   [[nodiscard]] bool connected() const noexcept override { return connected_; }
   [[nodiscard]] const LinkStats& stats() const noexcept override { return stats_; }
   [[nodiscard]] std::uint8_t can_node_id() const noexcept override { return node_id_; }
-  [[nodiscard]] std::size_t queued_frames() const noexcept { return count_; }
+  [[nodiscard]] std::size_t queued_frames() const noexcept { return stream_.count + control_.count; }
 
  private:
+  template <std::size_t N>
+  struct FrameRing {
+    std::array<proto::CanFrame, N> frames{};
+    std::size_t head = 0;
+    std::size_t count = 0;
+    [[nodiscard]] std::size_t room() const noexcept { return N - count; }
+    void push(const proto::CanFrame& f) noexcept {
+      frames[(head + count) % N] = f;
+      ++count;
+    }
+    [[nodiscard]] const proto::CanFrame& front() const noexcept { return frames[head]; }
+    void pop() noexcept {
+      head = (head + 1) % N;
+      --count;
+    }
+  };
+  /// false when the port took nothing more (busy, or failed: then both queues are flushed).
+  template <std::size_t N>
+  bool drain(FrameRing<N>& ring) noexcept;
   void drain() noexcept;
 
   hal::CanPort& port_;
   std::uint8_t node_id_;
   proto::CanFormat format_;
   proto::CanReassembler<2> reassembler_{};
-  std::array<proto::CanFrame, kTxQueueFrames> queue_{};
-  std::size_t head_ = 0;
-  std::size_t count_ = 0;
+  FrameRing<kStreamQueueFrames> stream_{};
+  FrameRing<kControlQueueFrames> control_{};
   std::array<std::uint8_t, 8> seq_{};  ///< per priority class
   LinkStats stats_{};
   bool connected_ = true;
