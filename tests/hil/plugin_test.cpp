@@ -13,17 +13,15 @@
 
 namespace {
 
-// The daemon and the hub under test: LEGCAL_HIL_TOOLS (set by tests/hil/run.sh from the host's environment;
-// tools/run test points it at the optimised build/guest/bin) or, without it, the ones built with this binary. The
-// CLI is always the one built here: in the guest it only converts the recording and talks to legcald, so the
-// sanitized build costs little there, and an optimised copy would be one more build in CI.
+// The programs under test: LEGCAL_HIL_TOOLS (set by tests/hil/run.sh from the host's environment; tools/run test
+// points it at the optimised build/guest/bin) or, without it, the ones built with this binary.
 std::string tool(const char* name, const char* built_here) {
   const char* dir = std::getenv("LEGCAL_HIL_TOOLS");
   return dir != nullptr && *dir != '\0' ? std::string(dir) + "/" + name : std::string(built_here);
 }
 
 int plugin(const std::string& kind, const std::string& recording = "") {
-  const std::string cmd = std::string("bash ") + LEGCAL_HIL_PLUGIN_SH + " " + LEGCAL_CLI_EXE + " " +
+  const std::string cmd = std::string("bash ") + LEGCAL_HIL_PLUGIN_SH + " " + tool("legcal", LEGCAL_CLI_EXE) + " " +
                           tool("legcald", LEGCALD_EXE) + " " + tool("legcal-hub-linux", LEGCAL_HUB_LINUX_EXE) + " " +
                           kind + (recording.empty() ? "" : " '" + recording + "'");
   const int status = std::system(cmd.c_str());

@@ -8,8 +8,8 @@
 # --bin: the guest-side GoogleTest binary (default build/debug/tests/hil/legcal_hil_tests); it runs from the
 # host's / shared read-only over 9p, so it and its libraries must live on this machine's file system.
 # --cache: kernel and initramfs cache (default build/hil). LEGCAL_HIL_TIMEOUT: seconds before QEMU is killed (240).
-# LEGCAL_HIL_TOOLS: a directory with the legcald and legcal-hub-linux the plug-in cases run (tools/run test:
-# build/guest/bin, optimised); unset, they are the ones built next to the test binary, as the legcal CLI always is.
+# LEGCAL_HIL_TOOLS: a directory with the legcal, legcald and legcal-hub-linux the plug-in cases run (tools/run test:
+# build/guest/bin, optimised); unset, they are the ones built next to the test binary.
 set -euo pipefail
 
 HERE="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
@@ -50,7 +50,7 @@ fi
 bin="$(cd "$(dirname "$bin")" && pwd)/$(basename "$bin")"
 tools="${LEGCAL_HIL_TOOLS:-}"
 if [ -n "$tools" ]; then
-  for exe in legcald legcal-hub-linux; do
+  for exe in legcal legcald legcal-hub-linux; do
     [ -x "$tools/$exe" ] || { echo "tests/hil/run.sh: LEGCAL_HIL_TOOLS=$tools has no $exe" >&2; exit 1; }
   done
   tools="$(cd "$tools" && pwd)"
