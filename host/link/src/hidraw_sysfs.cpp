@@ -178,7 +178,8 @@ std::vector<HidDeviceEntry> scan_hidraw_sysfs(const std::string& class_dir, cons
   });
   std::vector<HidDeviceEntry> out;
   for (const std::string& name : names) {
-    const std::string base = class_dir + "/" + name + "/device/";
+    std::string base = class_dir;
+    base.append("/").append(name).append("/device/");
     const auto uevent_text = read_file(base + "uevent", kMaxUeventBytes);
     if (!uevent_text) {
       continue;
@@ -188,7 +189,7 @@ std::vector<HidDeviceEntry> scan_hidraw_sysfs(const std::string& class_dir, cons
       continue;
     }
     HidDeviceEntry e;
-    e.path = dev_dir + "/" + name;
+    e.path.append(dev_dir).append("/").append(name);
     e.vid = uevent->vid;
     e.pid = uevent->pid;
     e.serial = uevent->uniq;
