@@ -169,6 +169,16 @@ class SessionTest : public ::testing::Test {
     feed(0, 201);
     tick();
   }
+  // Connects, solves, and acks the SetLeverArms that follows: the session is then verifying. Returns the push.
+  link::Packet push_acked() {
+    connect();
+    fill_and_solve();
+    tick();
+    link::Packet set = link.take();
+    EXPECT_EQ(set.id, proto::MsgId::kSetLeverArms);
+    session->on_packet(hub_packet(proto::Ack{proto::MsgId::kSetLeverArms, set.seq, 0}), now);
+    return set;
+  }
   nlohmann::ordered_json outcome() const { return session->status()["operation"]["outcome"]; }
   std::string state() const { return session->status()["operation"]["state"].get<std::string>(); }
 
@@ -395,11 +405,7 @@ TEST_F(SessionTest, NoAnswerAtAllTimesOutAfterRetries) {
 // A CAN hub whose link had no room for the record Nacks the read-back busy (fw::Hub); that is no mismatch and no
 // failure yet: asked again once the hub's queues have had time to drain.
 TEST_F(SessionTest, ReadBackNackedBusyIsAskedAgainALittleLaterThenVerified) {
-  connect();
-  fill_and_solve();
-  tick();
-  link::Packet set = link.take();
-  session->on_packet(hub_packet(proto::Ack{proto::MsgId::kSetLeverArms, set.seq, 0}), now);
+  const link::Packet set = push_acked();
   tick();
   link::Packet get1 = link.take();
   ASSERT_EQ(get1.id, proto::MsgId::kGetLeverArms);
@@ -416,11 +422,7 @@ TEST_F(SessionTest, ReadBackNackedBusyIsAskedAgainALittleLaterThenVerified) {
 }
 
 TEST_F(SessionTest, ReadBackBusyEveryTimeFailsAfterTheRetriesAndSaysBusy) {
-  connect();
-  fill_and_solve();
-  tick();
-  link::Packet set = link.take();
-  session->on_packet(hub_packet(proto::Ack{proto::MsgId::kSetLeverArms, set.seq, 0}), now);
+  (void)push_acked();
   int gets = 0;
   for (int i = 0; i < 10 && state() == "verifying"; ++i) {
     tick(150000);
@@ -439,11 +441,7 @@ TEST_F(SessionTest, ReadBackBusyEveryTimeFailsAfterTheRetriesAndSaysBusy) {
 }
 
 TEST_F(SessionTest, ReadBackMismatchFails) {
-  connect();
-  fill_and_solve();
-  tick();
-  link::Packet set = link.take();
-  session->on_packet(hub_packet(proto::Ack{proto::MsgId::kSetLeverArms, set.seq, 0}), now);
+  const link::Packet set = push_acked();
   tick();
   link::Packet get = link.take();
   proto::LeverArms other = link::decode<proto::SetLeverArms>(set)->record;
