@@ -581,10 +581,8 @@ void Session::complete_locked(Answer a, const proto::Ack* ack, const proto::Nack
         device_record_ = *received_record_;
         doc_["current"] = record_to_json(*device_record_);
         save_locked();
-      } else if (a == Answer::kNack && nack->reason == proto::NackReason::kBusy &&
-                 o.attempts <= config_.command_retries) {
-        outstanding_ = o;  // as for kVerify below
-        outstanding_->deadline_us = now_us + kBusyRetryUs;
+      } else {
+        (void)retry_when_busy_locked(o, a, nack, now_us);
       }
       break;
     case Purpose::kStartStream:
@@ -626,10 +624,8 @@ void Session::complete_locked(Answer a, const proto::Ack* ack, const proto::Nack
       }
       break;
     case Purpose::kVerify:
-      if (a == Answer::kNack && nack->reason == proto::NackReason::kBusy && o.attempts <= config_.command_retries) {
-        // The hub had no room on its link for the record (a slow host or a full bus): ask again a little later.
-        outstanding_ = o;
-        outstanding_->deadline_us = now_us + kBusyRetryUs;
+      if (retry_when_busy_locked(o, a, nack, now_us)) {
+        // asked again once the hub's queues had time to drain
       } else if (a == Answer::kAck && received_record_bytes_ == pushing_bytes_) {
         device_record_ = *pushing_;
         doc_["current"] = record_to_json(*device_record_);
@@ -654,6 +650,15 @@ void Session::complete_locked(Answer a, const proto::Ack* ack, const proto::Nack
       break;
   }
   changed_locked();
+}
+
+bool Session::retry_when_busy_locked(const Outstanding& o, Answer a, const proto::Nack* nack, std::uint64_t now_us) {
+  if (a != Answer::kNack || nack->reason != proto::NackReason::kBusy || o.attempts > config_.command_retries) {
+    return false;
+  }
+  outstanding_ = o;  // tick() sends it again at the deadline, as after a timeout
+  outstanding_->deadline_us = now_us + kBusyRetryUs;
+  return true;
 }
 
 void Session::on_sample_locked(const proto::SampleFrame& s, std::uint64_t now_us) {

@@ -153,6 +153,9 @@ class Session {
   void changed_locked();
   void send_locked(Purpose p, std::uint64_t now_us);
   void complete_locked(Answer a, const proto::Ack* ack, const proto::Nack* nack, std::uint64_t now_us);
+  /// For a read of the record: a Nack busy with attempts left keeps o outstanding, sent again after a pause (the
+  /// hub's link had no room for the record). True when it did so.
+  bool retry_when_busy_locked(const Outstanding& o, Answer a, const proto::Nack* nack, std::uint64_t now_us);
   void on_sample_locked(const proto::SampleFrame& s, std::uint64_t now_us);
   void restart_window_locked(const std::string& why);
   void append_row_locked(double t_s, const std::array<io::ImuRow, io::kImuCount>& row);
