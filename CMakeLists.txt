@@ -25,6 +25,12 @@ endif()
 
 include(tools/cmake/LegcalWarnings.cmake)
 
+# The one version (project() above) as a generated header, legcal/version.hpp, for whoever links legcal::version.
+configure_file(tools/cmake/version.hpp.in ${PROJECT_BINARY_DIR}/generated/include/legcal/version.hpp @ONLY)
+add_library(legcal_version INTERFACE)
+add_library(legcal::version ALIAS legcal_version)
+target_include_directories(legcal_version INTERFACE ${PROJECT_BINARY_DIR}/generated/include)
+
 option(LEGCAL_UBSAN_POINTER_CHECKS "With LEGCAL_SANITIZE: keep UBSan's pointer checks (alignment, null, ...)" ON)
 if(LEGCAL_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer)

@@ -15,6 +15,17 @@ add_test(NAME cli.export_import COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/export_i
 add_test(NAME cli.replay_signals COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/replay_signals.sh $<TARGET_FILE:legcal>)
 add_test(NAME cli.fuse_calibrate COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/fuse_calibrate.sh $<TARGET_FILE:legcal>)
 
+# --version of every program: the project's version, from the generated legcal/version.hpp.
+set(_legcal_programs legcal legcald legcal-hub-sim legcal_fake_hub legcal-hub-linux legcal_solver_bench
+    legcal_proto_bench legcal_daemon_bench)
+set(_legcal_program_files "")
+foreach(p IN LISTS _legcal_programs)
+  if(TARGET ${p})
+    list(APPEND _legcal_program_files $<TARGET_FILE:${p}>)
+  endif()
+endforeach()
+add_test(NAME cli.version COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/version.sh ${PROJECT_VERSION} ${_legcal_program_files})
+
 # The Cortex-M4F test image (built by the cortex-m4f preset) under QEMU; skipped when that build is absent.
 add_test(NAME target.qemu_image COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/run_target_image.sh)
 set_tests_properties(target.qemu_image PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300)

@@ -1,6 +1,6 @@
 add_executable(legcal main.cpp calibrate_command.cpp compare_command.cpp fuse_command.cpp bench_command.cpp)
 target_link_libraries(legcal PRIVATE legcal_host_calib legcal_host_fusion legcal_sim legcal_eval legcal_datasets CLI11::CLI11 nlohmann_json::nlohmann_json
-                      legcal_warnings)
+                      legcal::version legcal_warnings)
 target_sources(legcal PRIVATE rec_commands.cpp replay_command.cpp)  # export, import; replay, import-xio
 target_sources(legcal PRIVATE daemon_commands.cpp)  # devices, status, push, show, record; calibrate via legcald
 target_link_libraries(legcal PRIVATE legcal_daemon_client)

@@ -4,9 +4,11 @@
 #include "legcal/datasets/import_qmt_command.hpp"
 #include "legcal/eval/eval.hpp"
 #include "legcal/sim/sim_cli.hpp"
+#include "legcal/version.hpp"
 
 int main(int argc, char** argv) {
   CLI::App app{"legcal: lever-arm calibration for IMU training pants (A = pelvis, B = thigh, C = shank)"};
+  app.set_version_flag("--version", std::string("legcal ") + legcal::version::kString);
   app.require_subcommand(1);
   legcal::cli::add_calibrate_command(app);
   legcal::cli::add_compare_command(app);

@@ -4,11 +4,11 @@ find_package(spdlog REQUIRED)
 
 add_library(legcal_daemon_core STATIC src/config.cpp src/manager.cpp src/request.cpp src/server.cpp)
 target_include_directories(legcal_daemon_core PUBLIC include)
-target_link_libraries(legcal_daemon_core PUBLIC legcal_host_session legcal_host_link legcal_daemon_client spdlog::spdlog PRIVATE legcal_warnings)
+target_link_libraries(legcal_daemon_core PUBLIC legcal_host_session legcal_host_link legcal_daemon_client spdlog::spdlog PRIVATE legcal::version legcal_warnings)
 target_precompile_headers(legcal_daemon_core PRIVATE <nlohmann/json.hpp> <spdlog/spdlog.h>)  # see host/cli
 
 add_executable(legcald src/main.cpp)
-target_link_libraries(legcald PRIVATE legcal_daemon_core CLI11::CLI11 legcal_warnings)
+target_link_libraries(legcald PRIVATE legcal_daemon_core CLI11::CLI11 legcal::version legcal_warnings)
 legcal_glue_target(legcald)
 
 add_library(legcal_daemon_client STATIC src/client.cpp)

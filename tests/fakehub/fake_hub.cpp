@@ -13,6 +13,7 @@
 #include "legcal/proto/can.hpp"
 #include "legcal/proto/frame.hpp"
 #include "legcal/proto/hid.hpp"
+#include "legcal/version.hpp"
 
 namespace legcal::fakehub {
 
@@ -247,9 +248,9 @@ bool FakeHub::start(std::string* error) {
   }
   h.info.serial = h.o.serial;
   h.info.hw_version = 0x0100;
-  h.info.fw_major = 0;
-  h.info.fw_minor = 1;
-  h.info.fw_patch = 0;
+  h.info.fw_major = legcal::version::kMajor;
+  h.info.fw_minor = legcal::version::kMinor;
+  h.info.fw_patch = legcal::version::kPatch;
   for (std::size_t i = 0; i < proto::kImuCount; ++i) {
     h.info.imu_chip[i] = proto::ImuChip::kSimulated;
     h.info.imu_port[i] = static_cast<std::uint8_t>(i);

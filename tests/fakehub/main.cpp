@@ -8,9 +8,11 @@
 #include <signal.h>
 
 #include "fake_hub.hpp"
+#include "legcal/version.hpp"
 
 int main(int argc, char** argv) {
   CLI::App app{"legcal_fake_hub: a simulated hub on the local transport, streaming a simulated suit"};
+  app.set_version_flag("--version", std::string("legcal_fake_hub ") + legcal::version::kString);
   legcal::fakehub::Options o;
   std::string nack = "none";
   std::string truth;

@@ -5,17 +5,17 @@ find_package(benchmark REQUIRED)
 
 add_executable(legcal_solver_bench solver_bench.cpp)
 target_link_libraries(legcal_solver_bench
-  PRIVATE legcal_host_calib legcal_sim Ceres::ceres benchmark::benchmark legcal_warnings)
+  PRIVATE legcal_host_calib legcal_sim Ceres::ceres benchmark::benchmark legcal::version legcal_warnings)
 # Ceres, glog and gflags live under /usr/include, a system directory, so their headers do not trip -Werror; the
 # imported targets' include directories are SYSTEM as well should they ever point elsewhere.
 
 # legcal_proto_bench: encode/decode throughput of the wire protocol (common/proto) and the link budget table.
 add_executable(legcal_proto_bench proto_bench.cpp)
-target_link_libraries(legcal_proto_bench PRIVATE legcal::common benchmark::benchmark legcal_warnings)
+target_link_libraries(legcal_proto_bench PRIVATE legcal::common benchmark::benchmark legcal::version legcal_warnings)
 
 # legcal_daemon_bench: legcald's ingest rate, CPU with 32 simulated suits at 100 Hz, push latency (tools/run
 # bench-daemon). Runs the legcald executable as a child process; the fake hubs live in the benchmark.
 find_package(CLI11 REQUIRED)
 add_executable(legcal_daemon_bench daemon_bench.cpp)
-target_link_libraries(legcal_daemon_bench PRIVATE legcal_daemon_core legcal_fake_hub_lib legcal_sim CLI11::CLI11
+target_link_libraries(legcal_daemon_bench PRIVATE legcal_daemon_core legcal_fake_hub_lib legcal_sim CLI11::CLI11 legcal::version
                       legcal_warnings)

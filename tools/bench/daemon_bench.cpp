@@ -31,6 +31,7 @@
 #include "legcal/proto/hid.hpp"
 #include "legcal/session/session.hpp"
 #include "legcal/sim/simulator.hpp"
+#include "legcal/version.hpp"
 
 namespace {
 
@@ -430,6 +431,7 @@ int soak(const std::string& legcald, int suits, double hours, double speed, doub
 
 int main(int argc, char** argv) {
   CLI::App app{"legcal_daemon_bench: legcald ingest rate, CPU with N suits at 100 Hz, push latency"};
+  app.set_version_flag("--version", std::string("legcal_daemon_bench ") + legcal::version::kString);
   std::string legcald;
   int suits = 32;
   double seconds = 20.0;

@@ -3,6 +3,7 @@
 #include <array>
 #include <cstdint>
 #include <cstdio>
+#include <cstring>
 #include <vector>
 
 #include <benchmark/benchmark.h>
@@ -11,6 +12,7 @@
 #include "legcal/proto/frame.hpp"
 #include "legcal/proto/hid.hpp"
 #include "legcal/proto/messages.hpp"
+#include "legcal/version.hpp"
 
 namespace {
 
@@ -192,6 +194,10 @@ void print_link_budget() {
 }  // namespace
 
 int main(int argc, char** argv) {
+  if (argc == 2 && std::strcmp(argv[1], "--version") == 0) {  // besides Google Benchmark's own flags
+    std::printf("legcal_proto_bench %s\n", legcal::version::kString);
+    return 0;
+  }
   print_link_budget();
   benchmark::Initialize(&argc, argv);
   if (benchmark::ReportUnrecognizedArguments(argc, argv)) {

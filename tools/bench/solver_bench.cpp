@@ -16,6 +16,7 @@
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
+#include <cstring>
 #include <ctime>
 #include <exception>
 #include <stdexcept>
@@ -32,6 +33,7 @@
 #include "legcal/models/hinge.hpp"
 #include "legcal/sim/simulator.hpp"
 #include "legcal/solver/lm.hpp"
+#include "legcal/version.hpp"
 
 namespace {
 
@@ -542,6 +544,10 @@ void print_summary(const BenchData& d) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  if (argc == 2 && std::strcmp(argv[1], "--version") == 0) {  // besides Google Benchmark's own flags
+    std::printf("legcal_solver_bench %s\n", legcal::version::kString);
+    return 0;
+  }
   benchmark::Initialize(&argc, argv);
   if (benchmark::ReportUnrecognizedArguments(argc, argv)) {
     return 2;

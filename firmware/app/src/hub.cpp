@@ -3,6 +3,8 @@
 #include <cmath>
 #include <limits>
 
+#include "legcal/version.hpp"
+
 namespace legcal::firmware::app {
 namespace {
 
@@ -118,9 +120,9 @@ proto::DeviceInfo Hub::device_info() const noexcept {
   proto::DeviceInfo d;
   d.serial = board_.serial;
   d.hw_version = board_.hw_version;
-  d.fw_major = kFwMajor;
-  d.fw_minor = kFwMinor;
-  d.fw_patch = kFwPatch;
+  d.fw_major = legcal::version::kMajor;
+  d.fw_minor = legcal::version::kMinor;
+  d.fw_patch = legcal::version::kPatch;
   for (std::size_t i = 0; i < kImuCount; ++i) {
     const ImuSlot& s = imu_[i];
     d.imu_chip[i] = (s.present && s.imu != nullptr) ? s.imu->chip() : proto::ImuChip::kNone;

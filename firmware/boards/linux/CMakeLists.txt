@@ -1,3 +1,3 @@
 # legcal-hub-linux: the hub application on a Linux hub / the HIL guest (SocketCAN, USB gadget HID).
 add_executable(legcal-hub-linux main.cpp)
-target_link_libraries(legcal-hub-linux PRIVATE legcal_firmware_boards legcal_hal_linux legcal_warnings)
+target_link_libraries(legcal-hub-linux PRIVATE legcal_firmware_boards legcal_hal_linux legcal::version legcal_warnings)

@@ -27,6 +27,7 @@
 #include "legcal/hal/linux/uhid_endpoint.hpp"
 #include "legcal/hal/linux/usb_hid_gadget.hpp"
 #include "legcal/io/file.hpp"
+#include "legcal/version.hpp"
 
 namespace {
 
@@ -453,6 +454,7 @@ int main(int argc, char** argv) {
   CLI::App app{
       "legcal-hub-linux: the hub firmware on a Linux hub or the HIL guest, on SocketCAN or a USB gadget's HID "
       "function, with replayed or emulated IMUs"};
+  app.set_version_flag("--version", std::string(kName) + " " + legcal::version::kString);
   firmware::boards::HubOptions hub;
   firmware::boards::EmulatorOptions emu;
   firmware::boards::SocketOptions sock;

@@ -11,6 +11,7 @@
 #include "legcal/firmware/boards/emulated_imus.hpp"
 #include "legcal/firmware/boards/host_board.hpp"
 #include "legcal/sim/body_options.hpp"
+#include "legcal/version.hpp"
 
 namespace {
 
@@ -73,6 +74,7 @@ int main(int argc, char** argv) {
   CLI::App app{
       "legcal-hub-sim: the hub firmware as a host process (emulated IMUs on a simulated wearer, the real driver and "
       "application) serving USB-HID reports or CAN frames on a local socket"};
+  app.set_version_flag("--version", std::string(kName) + " " + legcal::version::kString);
   legcal::firmware::boards::HubOptions hub;
   legcal::firmware::boards::EmulatorOptions emu;
   legcal::firmware::boards::SocketOptions sock;

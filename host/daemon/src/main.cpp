@@ -11,6 +11,7 @@
 
 #include "legcal/daemon/config.hpp"
 #include "legcal/daemon/daemon.hpp"
+#include "legcal/version.hpp"
 
 namespace {
 
@@ -93,14 +94,14 @@ int main(int argc, char** argv) {
       "read-back, and keeps a history per device. The `legcal` CLI talks to it over the control socket.\n"
       "Runs in the foreground (systemd: Type=simple); SIGINT or SIGTERM stop it."};
   Args a;
-  app.add_option("--config,-c", a.config_path, "configuration file (key = value; see host/daemon/README.md)")
+  app.add_option("--config,-c", a.config_path, "configuration file (key = value; the keys: legcald(8))")
       ->check(CLI::ExistingFile);
   app.add_option("--socket", a.socket, "control socket path (overrides control_socket)");
   app.add_option("--state-dir", a.state_dir, "state directory for the result history (overrides state_dir)");
   app.add_option("--sim-dir", a.sim_dir, "directory watched for sim hub sockets, or 'off' (overrides sim_dir)");
   app.add_option("--log-level", a.log_level, "trace | debug | info | warn | error | off (overrides log_level)");
   app.add_flag("--check-config", a.check_config, "validate the configuration, print the effective one, exit");
-  app.set_version_flag("--version", "legcald 0.1.0");
+  app.set_version_flag("--version", std::string("legcald ") + legcal::version::kString);
   CLI11_PARSE(app, argc, argv);
   return run(a);
 }

@@ -16,6 +16,7 @@
 #include "legcal/daemon/request.hpp"
 #include "legcal/io/rec_file.hpp"
 #include "legcal/proto/messages.hpp"
+#include "legcal/version.hpp"
 
 namespace legcal::daemon {
 
@@ -23,7 +24,6 @@ using nlohmann::ordered_json;
 
 namespace {
 
-constexpr const char* kVersion = "0.1.0";
 constexpr int kProgressIntervalMs = 250;
 
 ordered_json error_json(const ordered_json& id, const std::string& code, const std::string& message) {
@@ -272,7 +272,7 @@ void ControlServer::handle_line(const std::string& line, const std::function<boo
 
   if (r.cmd == "version") {
     (void)reply({{"daemon", "legcald"},
-                 {"version", kVersion},
+                 {"version", legcal::version::kString},
                  {"protocol_version", proto::kProtocolVersion},
                  {"sources", devices_.sources_json()}});
     return;

@@ -9,6 +9,7 @@
 
 #include "legcal/proto/frame.hpp"
 #include "legcal/proto/messages.hpp"
+#include "legcal/version.hpp"
 
 namespace legcal::io {
 namespace {
@@ -245,8 +246,10 @@ bool csv_to_rec_file(const Recording& csv, const std::string& path, std::uint64_
   proto::RecordingHeader header;
   header.start_unix_us = start_unix_us;
   proto::DeviceInfo& dev = header.device;
-  dev.fw_major = 0;
-  dev.fw_minor = 1;
+  // An imported recording names legcal, the program that wrote it, as its device firmware.
+  dev.fw_major = legcal::version::kMajor;
+  dev.fw_minor = legcal::version::kMinor;
+  dev.fw_patch = legcal::version::kPatch;
   for (std::size_t s = 0; s < kImuCount; ++s) {
     dev.imu_chip[s] = csv.has_imu[s] ? proto::ImuChip::kSimulated : proto::ImuChip::kNone;
     dev.imu_port[s] = static_cast<std::uint8_t>(s);

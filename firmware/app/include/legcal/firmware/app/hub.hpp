@@ -17,10 +17,6 @@
 
 namespace legcal::firmware::app {
 
-inline constexpr std::uint8_t kFwMajor = 0;
-inline constexpr std::uint8_t kFwMinor = 1;
-inline constexpr std::uint16_t kFwPatch = 0;
-
 /// Facts of the board (one board header fills it in).
 struct BoardInfo {
   std::uint64_t serial = 0;
