@@ -57,6 +57,9 @@ if(LEGCAL_HOST)
   add_subdirectory(host)
   add_subdirectory(tools)
   add_subdirectory(tests)
+  # Debian packages (tools/run package) from the programs already built; `install` does not build `all` first.
+  set(CMAKE_SKIP_INSTALL_ALL_DEPENDENCY ON)
+  include(tools/package/LegcalPackage.cmake)
 endif()
 
 if(CMAKE_CROSSCOMPILING)

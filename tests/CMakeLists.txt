@@ -25,6 +25,8 @@ foreach(p IN LISTS _legcal_programs)
   endif()
 endforeach()
 add_test(NAME cli.version COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/version.sh ${PROJECT_VERSION} ${_legcal_program_files})
+add_test(NAME cli.completion COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/completion.sh $<TARGET_FILE:legcal>
+         ${PROJECT_SOURCE_DIR}/host/cli/dist/legcal.bash-completion)
 
 # The Cortex-M4F test image (built by the cortex-m4f preset) under QEMU; skipped when that build is absent.
 add_test(NAME target.qemu_image COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/run_target_image.sh)

@@ -6,6 +6,7 @@
 
 #include <poll.h>
 #include <sys/socket.h>
+#include <sys/stat.h>
 #include <sys/un.h>
 #include <unistd.h>
 
@@ -18,7 +19,18 @@ std::string default_runtime_dir() {
 
 std::string default_socket_path() {
   const char* env = std::getenv("LEGCAL_SOCKET");
-  return env != nullptr && *env != '\0' ? std::string(env) : default_runtime_dir() + "/legcald.sock";
+  if (env != nullptr && *env != '\0') {
+    return env;
+  }
+  // A user's own legcald (in $XDG_RUNTIME_DIR) first; else the system service's, which a logged-in user in group
+  // legcal reaches although their session has an XDG_RUNTIME_DIR.
+  std::string own = default_runtime_dir() + "/legcald.sock";
+  const std::string system = "/run/legcal/legcald.sock";
+  struct stat st {};
+  if (own != system && ::stat(own.c_str(), &st) != 0 && ::stat(system.c_str(), &st) == 0) {
+    return system;
+  }
+  return own;
 }
 
 Client& Client::operator=(Client&& o) noexcept {

@@ -12,7 +12,8 @@ namespace legcal::daemon {
 
 /// $XDG_RUNTIME_DIR/legcal when set, else /run/legcal (the daemon's defaults derive from it too).
 [[nodiscard]] std::string default_runtime_dir();
-/// $LEGCAL_SOCKET, else default_runtime_dir()/legcald.sock.
+/// $LEGCAL_SOCKET, else default_runtime_dir()/legcald.sock, else (when that does not exist and the system
+/// service's does) /run/legcal/legcald.sock.
 [[nodiscard]] std::string default_socket_path();
 
 class Client {
