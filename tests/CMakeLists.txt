@@ -50,6 +50,11 @@ if(TARGET legcal_hal_linux)
   add_subdirectory(hil)
 endif()
 
+# legcald's /metrics over HTTP, scraped while a simulated suit is calibrated.
+add_test(NAME cli.daemon_metrics COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/metrics.sh $<TARGET_FILE:legcald>
+         $<TARGET_FILE:legcal> $<TARGET_FILE:legcal-hub-sim>)
+set_tests_properties(cli.daemon_metrics PROPERTIES TIMEOUT 120)
+
 # legcald end to end: the daemon, the firmware's sim board (legcal-hub-sim) on the local transport, and the CLI
 # (tests/cli/daemon.sh); the fake hub (tests/fakehub) only for the read-back mismatch the firmware cannot produce.
 foreach(c IN ITEMS plugin unplug two_suits nack config)

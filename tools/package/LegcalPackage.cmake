@@ -13,7 +13,6 @@ set(CMAKE_INSTALL_DEFAULT_DIRECTORY_PERMISSIONS OWNER_READ OWNER_WRITE OWNER_EXE
     WORLD_READ WORLD_EXECUTE)
 
 # Manual pages from each program's true --help and --version (help2man), and the Debian changelog.
-find_program(LEGCAL_HELP2MAN help2man)
 set(_man_files "")
 function(legcal_man target section description)
   set(out ${_gen}/man/${target}.${section}.gz)

@@ -12,6 +12,7 @@
 #include <unistd.h>
 
 #include "legcal/daemon/client.hpp"
+#include "legcal/daemon/http.hpp"
 
 namespace legcal::daemon {
 namespace {
@@ -174,6 +175,16 @@ const std::map<std::string, Setter>& setters() {
          c.log_level = v;
          return true;
        }},
+      {"http",
+       [](const std::string& v, DaemonConfig& c, std::string* why) {
+         auto l = parse_http_listen(v);
+         if (!l) {
+           *why = l.error();
+           return false;
+         }
+         c.http = *l ? to_string(**l) : "";
+         return true;
+       }},
       {"window_s", session_double(&session::SessionConfig::window_s, 2.0, 600.0)},
       {"max_window_s", session_double(&session::SessionConfig::max_window_s, 2.0, 1800.0)},
       {"excitation_target", session_double(&session::SessionConfig::excitation_target, 0.0, 1.0)},
@@ -295,6 +306,7 @@ std::string config_to_text(const DaemonConfig& c) {
   o << "max_clients = " << c.max_clients << "\n";
   o << "max_request_bytes = " << c.max_request_bytes << "\n";
   o << "log_level = " << c.log_level << "\n";
+  o << "http = " << (c.http.empty() ? "off" : c.http) << "\n";
   const session::SessionConfig& s = c.session;
   o << "window_s = " << s.window_s << "\n";
   o << "max_window_s = " << s.max_window_s << "\n";

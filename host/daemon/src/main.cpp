@@ -3,6 +3,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <iostream>
+#include <memory>
 
 #include <CLI/CLI.hpp>
 #include <signal.h>
@@ -11,6 +12,7 @@
 
 #include "legcal/daemon/config.hpp"
 #include "legcal/daemon/daemon.hpp"
+#include "legcal/daemon/http.hpp"
 #include "legcal/version.hpp"
 
 namespace {
@@ -21,6 +23,7 @@ struct Args {
   std::string state_dir;
   std::string sim_dir;
   std::string log_level;
+  std::string http;
   bool check_config = false;
 };
 
@@ -37,8 +40,11 @@ int run(const Args& a) {
   }
   // Command-line options override the file: each goes through the same validation as a file line.
   std::string overrides;
-  const std::pair<const char*, const std::string*> opts[] = {
-      {"control_socket", &a.socket}, {"state_dir", &a.state_dir}, {"sim_dir", &a.sim_dir}, {"log_level", &a.log_level}};
+  const std::pair<const char*, const std::string*> opts[] = {{"control_socket", &a.socket},
+                                                             {"state_dir", &a.state_dir},
+                                                             {"sim_dir", &a.sim_dir},
+                                                             {"log_level", &a.log_level},
+                                                             {"http", &a.http}};
   for (const auto& [key, value] : opts) {
     if (!value->empty()) {
       overrides += std::string(key) + " = " + *value + "\n";
@@ -75,11 +81,27 @@ int run(const Args& a) {
     return 1;
   }
   log->info("legcald listening on {} (state in {})", cfg.control_socket, cfg.state_dir);
+  std::unique_ptr<legcal::daemon::HttpServer> http;
+  if (!cfg.http.empty()) {
+    const auto where = legcal::daemon::parse_http_listen(cfg.http);
+    http = std::make_unique<legcal::daemon::HttpServer>(devices, **where, log);
+    const auto bound = http->listen();
+    if (!bound) {
+      log->error("{}", bound.error());
+      return 1;
+    }
+  }
   devices.start();
   server.start();
+  if (http) {
+    http->start();
+  }
   int sig = 0;
   sigwait(&set, &sig);
   log->info("signal {}: stopping", sig);
+  if (http) {
+    http->stop();
+  }
   server.stop();
   devices.stop();
   return 0;
@@ -100,6 +122,9 @@ int main(int argc, char** argv) {
   app.add_option("--state-dir", a.state_dir, "state directory for the result history (overrides state_dir)");
   app.add_option("--sim-dir", a.sim_dir, "directory watched for sim hub sockets, or 'off' (overrides sim_dir)");
   app.add_option("--log-level", a.log_level, "trace | debug | info | warn | error | off (overrides log_level)");
+  app.add_option("--http", a.http,
+                 "serve GET /metrics (Prometheus) on PORT (127.0.0.1), ADDR:PORT or [ADDR6]:PORT, or 'off' "
+                 "(overrides http; default off)");
   app.add_flag("--check-config", a.check_config, "validate the configuration, print the effective one, exit");
   app.set_version_flag("--version", std::string("legcald ") + legcal::version::kString);
   CLI11_PARSE(app, argc, argv);

@@ -31,6 +31,7 @@ struct DaemonConfig {
   std::uint32_t max_clients = 16;
   std::uint32_t max_request_bytes = 4096;
   std::string log_level = "info";
+  std::string http;  ///< "" (off), else HOST:PORT of the HTTP server (/metrics; legcal/daemon/http.hpp)
   session::SessionConfig session;
 };
 
