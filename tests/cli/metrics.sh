@@ -40,22 +40,16 @@ for _ in $(seq 100); do
 done
 [ -n "$port" ] || fail "legcald did not report its HTTP port on 127.0.0.1"
 
-# scrape PATH [METHOD]: the body on stdout; "HTTP STATUS" on stderr's last line when not 200.
+# scrape PATH [METHOD]: the body on stdout when the status is 200 and the type Prometheus' text format; else the
+# status on stdout and exit 3. curl sends the path as given (--path-as-is), "../" included.
 scrape() {
-  python3 - "$port" "$1" "${2:-GET}" <<'PY'
-import sys, urllib.request, urllib.error
-port, path, method = sys.argv[1:4]
-req = urllib.request.Request(f"http://127.0.0.1:{port}{path}", method=method, data=b"x" if method == "POST" else None)
-try:
-    with urllib.request.urlopen(req, timeout=5) as r:
-        ctype = r.headers.get("Content-Type", "")
-        if not ctype.startswith("text/plain; version=0.0.4"):
-            sys.exit(f"Content-Type {ctype!r}")
-        sys.stdout.write(r.read().decode())
-except urllib.error.HTTPError as e:
-    print(e.code)
-    sys.exit(3)
-PY
+  local out
+  out="$(curl -sS --path-as-is --max-time 5 -X "${2:-GET}" ${2:+--data x} -o "$dir/body" \
+    -w '%{http_code} %{content_type}' "http://127.0.0.1:$port$1")" || return 1
+  case "$out" in
+    "200 text/plain; version=0.0.4"*) cat "$dir/body" ;;
+    *) echo "${out%% *}"; return 3 ;;
+  esac
 }
 # value FILE SAMPLE: the value of one sample line (name with labels), or nothing.
 value() { awk -v s="$2" '$1 == s { print $2 }' "$1"; }
@@ -107,7 +101,7 @@ r2="$(value "$dir/m2.txt" "legcal_samples_received_total$dev")"
 
 for bad in "/metrics/../etc/passwd GET" "/nothing GET" "/metrics POST"; do
   # shellcheck disable=SC2086 # path and method
-  code="$(scrape $bad 2>/dev/null | tail -n 1)" && fail "$bad was served"
+  code="$(scrape $bad)" && fail "$bad was served"
   [[ "$code" == 4?? ]] || fail "$bad: status '$code', want 4xx"
 done
 scrape /metrics >/dev/null || fail "legcald stopped serving after bad requests"
