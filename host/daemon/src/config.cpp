@@ -12,7 +12,7 @@
 #include <unistd.h>
 
 #include "legcal/daemon/client.hpp"
-#include "legcal/daemon/http.hpp"
+#include "legcal/daemon/http_listen.hpp"
 
 namespace legcal::daemon {
 namespace {

@@ -1,10 +1,9 @@
-// The `http` configuration value (legcal/daemon/http.hpp); no HTTP library here, so the config parser and its
-// fuzz target need none.
+// The `http` configuration value; no HTTP library here, so the config parser and its fuzz target need none.
+#include "legcal/daemon/http_listen.hpp"
+
 #include <cstdlib>
 
 #include <arpa/inet.h>
-
-#include "legcal/daemon/http.hpp"
 
 namespace legcal::daemon {
 
