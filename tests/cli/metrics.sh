@@ -29,6 +29,14 @@ conf() {
 conf ""
 "$legcald" --config "$dir/legcald.conf" --check-config | grep -qx 'http = off' || fail "http is not off by default"
 
+for bad in 1.2.3:80 127.0.0.1:70000 "[::1]"; do
+  conf "http = $bad"
+  out="$("$legcald" --config "$dir/legcald.conf" --check-config 2>&1)" && fail "http = $bad accepted"
+  grep -q ":7: key 'http'" <<<"$out" || fail "http = $bad: the error names no line and key: $out"
+done
+conf "http = 9100"
+"$legcald" --config "$dir/legcald.conf" --check-config | grep -qx 'http = 127.0.0.1:9100' || fail "PORT alone is not 127.0.0.1"
+
 conf "http = 0"
 "$legcald" --config "$dir/legcald.conf" >"$dir/legcald.log" 2>&1 &
 pids+=($!)
