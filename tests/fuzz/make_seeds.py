@@ -102,6 +102,8 @@ write("fuzz_daemon_config", "all_kinds",
       b"can_fd = false\nwindow_s = 12.5\nmax_window_s = 40\nexcitation_target = 0.6\nhid_backend = libusb\n"
       b"sim_dir = off\nlog_level = debug\nhistory_limit = 50\n")
 write("fuzz_daemon_config", "bad_line", b"usb = yes\nwindow_s = 700\nnot a key value\n")
+write("fuzz_daemon_config", "http", b"http = 9100\nsim_dir = off\n")
+write("fuzz_daemon_config", "http_v6", b"http = [::1]:0\n")
 
 # The hub's command path (fuzz_hub_commands.cpp): steps of a tag byte and its data. 0x40: a packet (id, version,
 # seq, length, payload) straight to the hub; 0x00: one raw HID OUT report; 0x80 | n: n + 1 sample instants.
