@@ -21,6 +21,9 @@ struct CalibrateArgs {
   std::string knee_model = "auto";
   std::string differentiator = "savgol";
   double sg_window_s = 0.15;
+  bool sg_window_given = false;  ///< a window on the command line is used as given, not chosen from the data
+  bool no_time_offsets = false;
+  bool exclude_impacts = false;
   double output_rate_hz = 0.0;
   std::string json;
   bool json_given = false;  ///< --json without a file: the result JSON on stdout
@@ -50,6 +53,9 @@ int run_calibrate(const CalibrateArgs& a) {
   opt.preprocess.smooth_signals = opt.preprocess.differentiator == calib::Differentiator::kSavitzkyGolay;
   opt.preprocess.sg_window_s = a.sg_window_s;
   opt.preprocess.output_rate_hz = a.output_rate_hz;
+  opt.adapt.choose_window = !a.sg_window_given;
+  opt.adapt.estimate_time_offsets = !a.no_time_offsets;
+  opt.adapt.exclude_impacts = a.exclude_impacts;
   opt.calib.knee_model = a.knee_model == "hinge"       ? calib::KneeModel::kHinge
                          : a.knee_model == "spherical" ? calib::KneeModel::kSpherical
                                                        : calib::KneeModel::kAuto;
@@ -92,7 +98,10 @@ int run_calibrate(const CalibrateArgs& a) {
     return 1;
   }
   const calib::CalibResult<double>& r = result->result;
-  if (r.status == calib::CalibStatus::kNeedsOrientation) {
+  if (result->window_problem != host::WindowProblem::kNone) {
+    std::fprintf(stderr, "legcal calibrate: %s: %s: %s\n", a.input.c_str(), host::to_string(result->window_problem),
+                 result->window_problem_message.c_str());
+  } else if (r.status == calib::CalibStatus::kNeedsOrientation) {
     std::fprintf(stderr,
                  "legcal calibrate: method '%s' needs orientations (A_quat_w..C_quat_z columns) and %s has none; "
                  "use --method seel or seel-corrected, or add orientations\n",
@@ -139,9 +148,15 @@ void add_calibrate_command(CLI::App& app) {
                   "angular acceleration: savgol (smoothing, default) | five-point (the paper's)")
       ->check(CLI::IsMember({"savgol", "five-point"}))
       ->capture_default_str();
-  cmd->add_option("--sg-window", args->sg_window_s, "Savitzky-Golay window in seconds")
-      ->check(CLI::Range(0.01, 2.0))
-      ->capture_default_str();
+  CLI::Option* sg_window =
+      cmd->add_option("--sg-window", args->sg_window_s,
+                      "Savitzky-Golay window in seconds, used as given (default: chosen from the recording by the "
+                      "held-out residual of the calibration model; 0.15 s when the recording has no orientations)")
+          ->check(CLI::Range(0.01, 2.0));
+  cmd->add_flag("--no-time-offsets", args->no_time_offsets,
+                "do not estimate and correct the sample-time offsets of A and C against B");
+  cmd->add_flag("--exclude-impacts", args->exclude_impacts,
+                "leave out of the solve the frames whose filter window covers a detected impact");
   cmd->add_option("--solver-rate", args->output_rate_hz,
                   "decimate to this rate (Hz, must divide the input rate) behind an anti-alias filter; "
                   "0 keeps the input rate")
@@ -160,8 +175,9 @@ void add_calibrate_command(CLI::App& app) {
   cmd->add_flag("--attach", args->attach,
                 "daemon mode: follow the running (or last) calibration, e.g. the one a plug-in started, instead "
                 "of starting a new window");
-  cmd->callback([args, json]() {
+  cmd->callback([args, json, sg_window]() {
     args->json_given = json->count() > 0;
+    args->sg_window_given = sg_window->count() > 0;
     if (args->input.empty()) {
       if (!args->json.empty()) {
         std::fprintf(stderr, "legcal calibrate: in daemon mode --json takes no file (the history is in legcald)\n");

@@ -29,13 +29,54 @@ const char* differentiator_name(calib::Differentiator d) {
   return d == calib::Differentiator::kFivePoint ? "five-point" : "savitzky-golay";
 }
 
+nlohmann::ordered_json offset_json(const OffsetSearch& s) {
+  return {{"estimated", s.estimated},
+          {"at_bound", s.at_bound},
+          {"applied_shift_ms", 1e3 * s.offset_s},
+          {"cost_zero_mps2_sq", s.cost_zero},
+          {"cost_best_mps2_sq", s.cost_best}};
+}
+
 }  // namespace
+
+nlohmann::ordered_json preprocessing_json(const PreprocessReport& r, const AdaptOptions& o) {
+  nlohmann::ordered_json scores = nlohmann::ordered_json::array();
+  for (const WindowScore& s : r.scores) {
+    scores.push_back({{"sg_window_s", s.window_s},
+                      {"score_mps2_sq", std::isfinite(s.score_mps2_sq) ? nlohmann::ordered_json(s.score_mps2_sq)
+                                                                       : nlohmann::ordered_json(nullptr)},
+                      {"hip_mps2_sq", s.hip_mps2_sq},
+                      {"knee_mps2_sq", s.knee_mps2_sq}});
+  }
+  nlohmann::ordered_json j;
+  j["sg_window_s"] = r.window_s;
+  j["window_criterion"] = r.window_criterion;
+  if (!r.window_note.empty()) {
+    j["window_note"] = r.window_note;
+  }
+  j["cv_blocks"] = o.cv_blocks;
+  j["cv_trim_fraction"] = o.cv_trim_fraction;
+  j["window_scores"] = scores;
+  j["time_offsets"] = {
+      {"max_ms", 1e3 * o.max_time_offset_s}, {"A_vs_B", offset_json(r.offset_a)}, {"C_vs_B", offset_json(r.offset_c)}};
+  if (!r.offset_note.empty()) {
+    j["time_offsets"]["note"] = r.offset_note;
+  }
+  j["impacts"] = {{"excluded", r.impacts_excluded},
+                  {"impact_samples", r.impact_samples},
+                  {"excluded_frames", r.excluded_frames},
+                  {"jerk_threshold_mps3", r.impact_jerk_threshold_mps3}};
+  return j;
+}
 
 nlohmann::ordered_json result_to_json(const PipelineResult<double>& p, const PipelineOptions<double>& options) {
   const calib::CalibResult<double>& r = p.result;
   nlohmann::ordered_json j;
   j["method"] = calib::to_string(r.method);
-  j["status"] = calib::to_string(r.status);
+  j["status"] = p.window_problem != WindowProblem::kNone ? to_string(p.window_problem) : calib::to_string(r.status);
+  if (p.window_problem != WindowProblem::kNone) {
+    j["status_message"] = p.window_problem_message;
+  }
   j["solver_status"] = solver::to_string(r.solver_status);
   j["l_mA"] = vec(r.lever.l_ma_m);
   j["l_mB"] = vec(r.lever.l_mb_m);
@@ -83,9 +124,10 @@ nlohmann::ordered_json result_to_json(const PipelineResult<double>& p, const Pip
                  {"input_rate_hz", p.input_rate_hz},
                  {"solver_frames", r.frames},
                  {"solver_rate_hz", p.solver_rate_hz},
-                 {"differentiator", differentiator_name(options.preprocess.differentiator)},
-                 {"sg_window_s", options.preprocess.sg_window_s},
+                 {"differentiator", differentiator_name(p.preprocess.differentiator)},
+                 {"sg_window_s", p.preprocess.sg_window_s},
                  {"orientation_source", p.orientation_fused ? "fusion_9d" : "recording"}};
+  j["preprocessing"] = preprocessing_json(p.preprocessing, options.adapt);
   return j;
 }
 

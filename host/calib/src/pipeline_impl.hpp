@@ -75,22 +75,81 @@ Expected<PipelineResult<S>, std::string> run_pipeline(const io::Recording& rec, 
       return make_unexpected("orientation fusion: " + report.error());
     }
   }
-  auto window = to_frames<S>(fuse ? fused : rec);
+  auto window = to_frames<double>(fuse ? fused : rec);
   if (!window) {
     return make_unexpected(window.error());
   }
-  std::vector<KinFrame<S>> pre(calib::preprocess_max_output(window->frames.size()));
-  const auto count = calib::preprocess<S>(Span<const KinFrame<S>>(window->frames.data(), window->frames.size()),
-                                          window->rate_hz, options.preprocess, Span<KinFrame<S>>(pre));
+  PipelineResult<S> out;
+  out.input_rate_hz = static_cast<S>(window->rate_hz);
+  out.input_frames = window->frames.size();
+  out.orientation_fused = fuse;
+  const double rate_hz = window->rate_hz;
+  const calib::PreprocessOptions<double> base{options.preprocess.differentiator,
+                                              static_cast<double>(options.preprocess.sg_window_s),
+                                              options.preprocess.sg_order, options.preprocess.smooth_signals,
+                                              static_cast<double>(options.preprocess.output_rate_hz)};
+  out.preprocess = options.preprocess;
+  out.preprocessing.window_s = base.sg_window_s;
+  out.solver_rate_hz = options.preprocess.output_rate_hz > S(0) ? options.preprocess.output_rate_hz : out.input_rate_hz;
+  std::string why;
+  // The rate first: below it no window is chosen; the length against the window actually chosen.
+  out.window_problem = check_window_for_preprocessing(window->frames.size(), rate_hz, 0.0, options.adapt, &why);
+  if (out.window_problem == WindowProblem::kRateTooLow) {
+    out.window_problem_message = why;
+    out.result.method = options.calib.method;
+    return out;
+  }
+  const calib::PreprocessOptions<double> chosen =
+      adapt_preprocessing(&window->frames, rate_hz, window->has_orientation, base, options.adapt, &out.preprocessing);
+  out.preprocess.sg_window_s = static_cast<S>(chosen.sg_window_s);
+  const auto layout = calib::preprocess_layout(rate_hz, chosen);
+  if (!layout) {
+    return make_unexpected(std::string("preprocessing: ") + calib::to_string(layout.error()));
+  }
+  out.window_problem = check_window_for_preprocessing(
+      window->frames.size(), rate_hz, 2.0 * static_cast<double>(layout->margin) / rate_hz, options.adapt, &why);
+  if (out.window_problem != WindowProblem::kNone) {
+    out.window_problem_message = why;
+    out.result.method = options.calib.method;
+    return out;
+  }
+  std::vector<KinFrame<S>> in(window->frames.size());
+  for (std::size_t i = 0; i < in.size(); ++i) {
+    for (std::size_t s = 0; s < kImuCount; ++s) {
+      const ImuKin<double>& src = window->frames[i].imu[s];
+      in[i].imu[s].acc_mps2 = src.acc_mps2.cast<S>();
+      in[i].imu[s].gyr_rad_s = src.gyr_rad_s.cast<S>();
+      in[i].imu[s].q_gs = src.q_gs.cast<S>();
+    }
+  }
+  std::vector<KinFrame<S>> pre(calib::preprocess_max_output(in.size()));
+  const auto count = calib::preprocess<S>(Span<const KinFrame<S>>(in.data(), in.size()), static_cast<S>(rate_hz),
+                                          out.preprocess, Span<KinFrame<S>>(pre));
   if (!count) {
     return make_unexpected(std::string("preprocessing: ") + calib::to_string(count.error()));
   }
   pre.resize(*count);
-  PipelineResult<S> out;
-  out.input_rate_hz = window->rate_hz;
-  out.solver_rate_hz = options.preprocess.output_rate_hz > S(0) ? options.preprocess.output_rate_hz : window->rate_hz;
-  out.input_frames = window->frames.size();
-  out.orientation_fused = fuse;
+  if (options.adapt.exclude_impacts) {
+    // Leave out the frames whose filter window covers an impact sample (weight zero in every method's cost).
+    const std::vector<bool> impact =
+        detect_impacts(window->frames, rate_hz, options.adapt, &out.preprocessing.impact_jerk_threshold_mps3);
+    std::vector<std::size_t> prefix(impact.size() + 1, 0);
+    for (std::size_t i = 0; i < impact.size(); ++i) {
+      prefix[i + 1] = prefix[i] + (impact[i] ? 1 : 0);
+    }
+    out.preprocessing.impact_samples = prefix.back();
+    const auto m = static_cast<std::size_t>(layout->margin);
+    std::size_t kept = 0;
+    for (std::size_t j = 0; j < pre.size(); ++j) {
+      const std::size_t c = m + j * static_cast<std::size_t>(layout->factor);
+      if (prefix[std::min(c + m + 1, impact.size())] - prefix[c - m] == 0) {
+        pre[kept++] = pre[j];
+      }
+    }
+    out.preprocessing.excluded_frames = pre.size() - kept;
+    out.preprocessing.impacts_excluded = true;
+    pre.resize(kept);
+  }
   out.result = calib::calibrate<S>(Span<const KinFrame<S>>(pre.data(), pre.size()), out.solver_rate_hz,
                                    window->has_orientation, options.calib);
   return out;

@@ -191,6 +191,7 @@ json calibrate_window(const io::Recording& rec, const std::string& method, doubl
   opt.calib.method = method_from_name(method);
   if (sg_window_s > 0.0) {
     opt.preprocess.sg_window_s = sg_window_s;
+    opt.adapt.choose_window = false;  // the sweep's window as given
   }
   const auto res = host::run_pipeline<double>(rec, opt);
   if (!res) {
@@ -211,7 +212,8 @@ json calibrate_window(const io::Recording& rec, const std::string& method, doubl
             {"thigh_plausible", false}};
   }
   json j;
-  j["sg_window_s"] = opt.preprocess.sg_window_s;
+  j["sg_window_chosen_s"] = res->preprocess.sg_window_s;
+  j["preprocessing"] = host::preprocessing_json(res->preprocessing, opt.adapt);
   const calib::CalibResult<double>& r = res->result;
   j["status"] = calib::to_string(r.status);
   j["solver_status"] = solver::to_string(r.solver_status);

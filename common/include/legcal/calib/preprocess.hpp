@@ -43,6 +43,48 @@ enum class PreprocessError : std::uint8_t { kBadRate, kBadFilter, kTooFewSamples
   return input_count;
 }
 
+/// The longest Savitzky-Golay half-width preprocess() takes: 0.5 s at 400 Hz is 100 samples a side.
+inline constexpr int kMaxSgHalfWidth = 128;
+
+/// Output frame j of preprocess() is centred on input sample margin + j * factor.
+struct PreprocessLayout {
+  int margin = 0;
+  int factor = 1;
+};
+
+/// The layout preprocess() will use, or the error it will return for these options (before looking at data).
+template <typename S>
+[[nodiscard]] Expected<PreprocessLayout, PreprocessError> preprocess_layout(S rate_hz,
+                                                                            const PreprocessOptions<S>& opt) noexcept {
+  if (!(rate_hz > S(0))) {
+    return make_unexpected(PreprocessError::kBadRate);
+  }
+  const S h_s = S(1) / rate_hz;
+  PreprocessLayout l;
+  if (opt.output_rate_hz > S(0)) {
+    const S ratio = rate_hz / opt.output_rate_hz;
+    l.factor = static_cast<int>(ratio + S(0.5));
+    if (l.factor < 1 || std::abs(ratio - S(l.factor)) > S(1e-3) * ratio) {
+      return make_unexpected(PreprocessError::kBadRate);
+    }
+  }
+  int diff_half = 2;
+  if (opt.differentiator == Differentiator::kSavitzkyGolay) {
+    using Sg = kinematics::SavitzkyGolay<S, kMaxSgHalfWidth>;
+    const int m = Sg::half_width_for(opt.sg_window_s, h_s);
+    if (m > kMaxSgHalfWidth || opt.sg_order < 1 || opt.sg_order >= 2 * m + 1) {
+      return make_unexpected(PreprocessError::kBadFilter);
+    }
+    diff_half = m;
+  }
+  int fir_half = 0;
+  if (l.factor > 1) {
+    fir_half = 10 * l.factor < 128 ? 10 * l.factor : 128;
+  }
+  l.margin = diff_half + fir_half;
+  return l;
+}
+
 /// Returns the number of frames written to out. in[i].alpha_rad_s2 is ignored.
 template <typename S>
 [[nodiscard]] Expected<std::size_t, PreprocessError> preprocess(Span<const KinFrame<S>> in, S rate_hz,
@@ -60,7 +102,7 @@ template <typename S>
       return make_unexpected(PreprocessError::kBadRate);
     }
   }
-  using Sg = kinematics::SavitzkyGolay<S, 32>;
+  using Sg = kinematics::SavitzkyGolay<S, kMaxSgHalfWidth>;
   const bool use_sg = opt.differentiator == Differentiator::kSavitzkyGolay;
   const auto sg = Sg::make(use_sg ? Sg::half_width_for(opt.sg_window_s, h_s) : 2, opt.sg_order, h_s);
   if (use_sg && !sg) {

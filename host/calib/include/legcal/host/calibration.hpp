@@ -10,6 +10,7 @@
 #include "legcal/calib/calibrate_float.hpp"
 #include "legcal/calib/preprocess.hpp"
 #include "legcal/fusion/fusion.hpp"
+#include "legcal/host/adapt.hpp"
 #include "legcal/io/recording.hpp"
 
 namespace legcal::host {
@@ -28,13 +29,14 @@ inline constexpr std::size_t kMaxWindowSamples = 720000;
 
 /// What the pipeline refuses before it filters anything, each with a message naming the IMU, the sample and the
 /// fix: a window that is empty or too long, time that does not increase, NaN or Inf, acceleration that is not in
-/// m/s^2 (median |acc| below 0.5 g, at rest if the IMU rests, else over the window: in g it is about 1; or above 10 g), rate that looks like deg/s (beyond any MEMS range in
-/// rad/s), and saturated samples (three or more at an axis' extreme, that extreme a sensor range or the wire's limit:
-/// the range clipped the movement, and a clipped window biases the lever arms).
+/// m/s^2 (median |acc| below 0.5 g, at rest if the IMU rests, else over the window: in g it is about 1; or above 10 g),
+/// rate that looks like deg/s (beyond any MEMS range in rad/s), and saturated samples (three or more at an axis'
+/// extreme, that extreme a sensor range or the wire's limit: the range clipped the movement, and a clipped window
+/// biases the lever arms).
 [[nodiscard]] Expected<void, std::string> check_recording(const io::Recording& rec);
 
-/// check_recording, then checks that A, B and C are all present and the sampling is uniform enough for fixed-step filters
-/// (every step within 25 % of the median), then converts to frames (alpha not yet computed).
+/// check_recording, then checks that A, B and C are all present and the sampling is uniform enough for fixed-step
+/// filters (every step within 25 % of the median), then converts to frames (alpha not yet computed).
 template <typename S>
 [[nodiscard]] Expected<FrameWindow<S>, std::string> to_frames(const io::Recording& rec);
 
@@ -47,6 +49,8 @@ struct PipelineOptions {
   /// would start at its own zero, and relative orientations would be wrong by those offsets.
   bool fuse_missing_orientation = true;
   fusion::Params<float> fusion;
+  /// The preprocessing chosen from the recording (host/adapt.hpp); preprocess gives the defaults it starts from.
+  AdaptOptions adapt;
 };
 
 template <typename S>
@@ -55,7 +59,13 @@ struct PipelineResult {
   S input_rate_hz = S(0);
   S solver_rate_hz = S(0);
   std::size_t input_frames = 0;
-  bool orientation_fused = false;  ///< orientations came from fuse_recording, not from the recording
+  bool orientation_fused = false;          ///< orientations came from fuse_recording, not from the recording
+  calib::PreprocessOptions<S> preprocess;  ///< what the window was preprocessed with (after the adaptive choice)
+  PreprocessReport preprocessing;          ///< the choices and their criteria
+  /// The window cannot be preprocessed as chosen (too short, too slowly sampled): result.status is not ok and
+  /// the JSON's status names this instead.
+  WindowProblem window_problem = WindowProblem::kNone;
+  std::string window_problem_message;
 };
 
 /// to_frames + preprocess + calibrate. Errors are input problems; a solved-but-not-ok calibration is a result.
@@ -66,6 +76,9 @@ template <typename S>
 /// The result JSON documented in the README ("legcal calibrate").
 [[nodiscard]] nlohmann::ordered_json result_to_json(const PipelineResult<double>& r,
                                                     const PipelineOptions<double>& options);
+
+/// The result JSON's `preprocessing` section.
+[[nodiscard]] nlohmann::ordered_json preprocessing_json(const PreprocessReport& r, const AdaptOptions& o);
 
 /// Human-readable summary (a few lines).
 [[nodiscard]] std::string result_summary(const PipelineResult<double>& r);
