@@ -44,6 +44,10 @@ spoil saturated 'for r in rows[700:705]:
 spoil huge 'first = rows[1]
 rows = rows[:1] + [[str(float(k))] + first[1:] for k in range(1901)]'
 
+# Readable, but not enough for the preprocessing: exit 3, the cause in the JSON's status (checked below).
+spoil too_short 'rows = rows[:301]'
+spoil rate_too_low 'rows = rows[:1] + rows[1::5]'
+
 # name, exit code, text the error must contain
 cases=(
   "nan|1|nan.csv:"
@@ -66,3 +70,19 @@ for c in "${cases[@]}"; do
   echo "$name: exit $rc: $(head -n 1 "$dir/$name.err")"
 done
 echo "bad input: ${#cases[@]} spoiled recordings rejected, no result file written"
+
+# name, status the JSON must carry, text the message must contain
+short_cases=(
+  "too_short|too_short|the preprocessing needs at least"
+  "rate_too_low|rate_too_low|sampled at 20 Hz"
+)
+for c in "${short_cases[@]}"; do
+  IFS='|' read -r name status text <<<"$c"
+  rc=0
+  "$bin" calibrate --input "$dir/$name.csv" --json "$dir/$name.json" >"$dir/$name.out" 2>"$dir/$name.err" || rc=$?
+  [ "$rc" -eq 3 ] || fail "$name: exit $rc, expected 3 ($(cat "$dir/$name.err"))"
+  grep -qF -- "$text" "$dir/$name.err" || fail "$name: message does not say '$text': $(cat "$dir/$name.err")"
+  [ -e "$dir/$name.json" ] || fail "$name: no result file written"
+  grep -qF -- "\"status\": \"$status\"" "$dir/$name.json" || fail "$name: status is not $status"
+  echo "$name: exit $rc: $(head -n 1 "$dir/$name.err")"
+done

@@ -319,13 +319,16 @@ std::vector<bool> detect_impacts(const std::vector<KinFrame<double>>& frames, do
   if (n < 3) {
     return flag;
   }
-  // Jerk of |acc| by central differences; its scale robustly (median absolute value / 0.6745).
+  // Jerk of |acc|; its scale robustly (median absolute value / 0.6745).
   std::vector<double> jerk(n, 0.0);
   double thr_max = 0.0;
   for (std::size_t imu = 0; imu < kImuCount; ++imu) {
     for (std::size_t i = 1; i + 1 < n; ++i) {
-      jerk[i] =
-          0.5 * rate_hz * std::abs(frames[i + 1].imu[imu].acc_mps2.norm() - frames[i - 1].imu[imu].acc_mps2.norm());
+      // The larger one-sided difference: a one-sample spike has no central difference at its own sample.
+      const double a0 = frames[i - 1].imu[imu].acc_mps2.norm();
+      const double a1 = frames[i].imu[imu].acc_mps2.norm();
+      const double a2 = frames[i + 1].imu[imu].acc_mps2.norm();
+      jerk[i] = rate_hz * std::max(std::abs(a1 - a0), std::abs(a2 - a1));
     }
     std::vector<double> tmp(jerk.begin() + 1, jerk.end() - 1);
     std::nth_element(tmp.begin(), tmp.begin() + static_cast<std::ptrdiff_t>(tmp.size() / 2), tmp.end());

@@ -135,9 +135,20 @@ std::string result_summary(const PipelineResult<double>& p) {
   const calib::CalibResult<double>& r = p.result;
   std::ostringstream s;
   char buf[200];
+  if (p.window_problem != WindowProblem::kNone) {
+    std::snprintf(buf, sizeof buf, "method %s: %s (not solved: %s)\n", calib::to_string(r.method),
+                  to_string(p.window_problem), p.window_problem_message.c_str());
+    s << buf;
+    return s.str();
+  }
   std::snprintf(buf, sizeof buf, "method %s: %s (solver %s, %d iterations, residual rms %.4g m/s^2)\n",
                 calib::to_string(r.method), calib::to_string(r.status), solver::to_string(r.solver_status),
                 r.iterations, r.residual_rms);
+  s << buf;
+  const PreprocessReport& pp = p.preprocessing;
+  std::snprintf(buf, sizeof buf, "  preprocessing: Savitzky-Golay %.3g s (%s), shifts A %+.1f ms, C %+.1f ms%s\n",
+                pp.window_s, pp.window_criterion.c_str(), 1e3 * pp.offset_a.offset_s, 1e3 * pp.offset_c.offset_s,
+                pp.impacts_excluded ? ", impact frames left out" : "");
   s << buf;
   if (p.orientation_fused) {
     s << "  orientations: computed by the 9D fusion (the recording has none)\n";
