@@ -19,6 +19,7 @@ struct CalibrateArgs {
   std::string knee_axis_b;
   std::string knee_axis_c;
   std::string knee_model = "auto";
+  std::string heading = "auto";
   std::string differentiator = "savgol";
   double sg_window_s = 0.15;
   double output_rate_hz = 0.0;
@@ -53,6 +54,9 @@ int run_calibrate(const CalibrateArgs& a) {
   opt.calib.knee_model = a.knee_model == "hinge"       ? calib::KneeModel::kHinge
                          : a.knee_model == "spherical" ? calib::KneeModel::kSpherical
                                                        : calib::KneeModel::kAuto;
+  opt.calib.heading.mode = a.heading == "off"      ? calib::HeadingMode::kOff
+                           : a.heading == "always" ? calib::HeadingMode::kAlways
+                                                   : calib::HeadingMode::kAuto;
   const struct {
     const std::string& text;
     calib::GivenAxis<double>& target;
@@ -134,6 +138,11 @@ void add_calibrate_command(CLI::App& app) {
   cmd->add_option("--knee-axis-C", args->knee_axis_c, "knee axis in C as x,y,z (default: estimated)");
   cmd->add_option("--knee-model", args->knee_model, "auto | hinge | spherical")
       ->check(CLI::IsMember({"auto", "hinge", "spherical"}))
+      ->capture_default_str();
+  cmd->add_option("--heading", args->heading,
+                  "relative heading of each joint's IMU pair: auto (estimated from the joint constraint, corrected "
+                  "where the data contradict the orientations) | off (orientations as given) | always (corrected)")
+      ->check(CLI::IsMember({"auto", "off", "always"}))
       ->capture_default_str();
   cmd->add_option("--differentiator", args->differentiator,
                   "angular acceleration: savgol (smoothing, default) | five-point (the paper's)")

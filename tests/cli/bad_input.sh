@@ -66,3 +66,18 @@ for c in "${cases[@]}"; do
   echo "$name: exit $rc: $(head -n 1 "$dir/$name.err")"
 done
 echo "bad input: ${#cases[@]} spoiled recordings rejected, no result file written"
+
+# Orientations that contradict the gyros (B's quaternions conjugated: the other rotation convention) cannot be
+# repaired: the recording is solved without them, exit 3, the JSON written with a status that names the cause.
+spoil conjugated_quat 'for r in rows[1:]:
+    for a in "xyz":
+        r[col["B_quat_" + a]] = repr(-float(r[col["B_quat_" + a]]))'
+rc=0
+"$bin" calibrate --input "$dir/conjugated_quat.csv" --json "$dir/conjugated_quat.json" >"$dir/conjugated_quat.out" \
+  2>&1 || rc=$?
+[ "$rc" -eq 3 ] || fail "conjugated_quat: exit $rc, expected 3 ($(cat "$dir/conjugated_quat.out"))"
+[ -e "$dir/conjugated_quat.json" ] || fail "conjugated_quat: no result file"
+grep -qF '"status": "orientation_contradicts_gyro"' "$dir/conjugated_quat.json" ||
+  fail "conjugated_quat: status does not name the cause: $(grep '"status"' "$dir/conjugated_quat.json")"
+grep -qF '"fallback": "seel-corrected"' "$dir/conjugated_quat.json" || fail "conjugated_quat: no fallback reported"
+echo "conjugated_quat: exit 3, status orientation_contradicts_gyro, JSON written"

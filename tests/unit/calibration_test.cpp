@@ -340,6 +340,9 @@ TEST(Calibration, SensorErrorModelRecoversBiasAndHeadingOffsetAndTheLeverArms) {
   host::PipelineOptions<double> with;
   host::PipelineOptions<double> without;
   without.calib.sensor_error_model = false;
+  // The sensor-error model on its own: the relative-heading step (tested below) would take the offset first.
+  with.calib.heading.mode = calib::HeadingMode::kOff;
+  without.calib.heading.mode = calib::HeadingMode::kOff;
   const auto r1 = host::run_pipeline<double>(w.out.rec, with);
   const auto r0 = host::run_pipeline<double>(w.out.rec, without);
   ASSERT_TRUE(r1.has_value() && r0.has_value());
@@ -369,6 +372,86 @@ TEST(Calibration, ThreeDofKneeFlexionAxisComesFromTheIsolationPhase) {
   EXPECT_TRUE(r->result.knee_axis_from_isolation);
   const double cos_c = std::abs(r->result.knee_axis_c.dot(v(out.truth.knee_axis_C)));
   EXPECT_GT(cos_c, std::cos(2.0 * M_PI / 180.0)) << "angle " << std::acos(cos_c) * 180 / M_PI;
+}
+
+/// Rotates IMU s's orientation column about G's z by deg: a 6D filter's own heading zero, or a magnetic offset.
+void turn_heading(io::Recording* rec, std::size_t s, double deg) {
+  const Quat<double> yaw(Eigen::AngleAxisd(deg * M_PI / 180.0, Vec3<double>::UnitZ()));
+  for (auto& row : rec->rows) {
+    auto& q = row[s].quat_wxyz;
+    const Quat<double> t = yaw * Quat<double>(q[0], q[1], q[2], q[3]);
+    q = {t.w(), t.x(), t.y(), t.z()};
+  }
+}
+
+sim::SimOutput low_noise_window(int type, std::uint64_t seed) {
+  sim::SimConfig c;
+  c.motion_type = type;
+  c.seed = seed;
+  c.duration_s = 30.0;
+  c.noise.gyr_noise_rad_s = 0.002;
+  c.noise.acc_noise_mps2 = 0.02;
+  return sim::simulate(c);
+}
+
+TEST(RelativeHeading, IndependentHeadingsPerImuAreEstimatedAndCorrected) {
+  sim::SimOutput out = low_noise_window(0, 4);
+  turn_heading(&out.rec, 0, 70.0);    // A: its heading 70 deg off B's
+  turn_heading(&out.rec, 2, -130.0);  // C: -130 deg
+  host::PipelineOptions<double> o;
+  const auto r = host::run_pipeline<double>(out.rec, o);
+  ASSERT_TRUE(r.has_value()) << r.error();
+  const auto& h = r->result.heading;
+  ASSERT_TRUE(h.hip.estimated && h.knee.estimated);
+  EXPECT_TRUE(h.hip.applied && h.knee.applied);
+  // The correction turns A and C back onto B's heading.
+  EXPECT_NEAR(h.hip.psi_rad * 180.0 / M_PI, -70.0, 1.0);
+  EXPECT_NEAR(h.knee.psi_rad * 180.0 / M_PI, 130.0, 1.0);
+  EXPECT_LT(h.knee.sigma_rad * 180.0 / M_PI, 1.0);
+  EXPECT_TRUE(r->result.ok()) << calib::to_string(r->result.status);
+  const Errors e = errors(r->result, out.truth);
+  EXPECT_LT(e.hip_m, 3e-3);
+  EXPECT_LT(e.knee_perp_m, 3e-3);
+  // The same orientations used as given: the relative orientations are wrong by the offsets, and so are the arms.
+  o.calib.heading.mode = calib::HeadingMode::kOff;
+  const auto given = host::run_pipeline<double>(out.rec, o);
+  ASSERT_TRUE(given.has_value());
+  const Errors eg = errors(given->result, out.truth);
+  EXPECT_GT(std::max(eg.hip_m, eg.knee_perp_m), 0.02);
+}
+
+TEST(RelativeHeading, OrientationsThatShareAHeadingKeepIt) {
+  const sim::SimOutput out = low_noise_window(1, 6);  // true orientations: one heading for all three IMUs
+  const auto r = host::run_pipeline<double>(out.rec, host::PipelineOptions<double>());
+  ASSERT_TRUE(r.has_value()) << r.error();
+  for (const auto* h : {&r->result.heading.hip, &r->result.heading.knee}) {
+    EXPECT_TRUE(h->estimated);
+    EXPECT_FALSE(h->applied) << h->psi_rad * 180.0 / M_PI << " +- " << h->sigma_rad * 180.0 / M_PI;
+    EXPECT_LT(std::abs(h->psi_rad) * 180.0 / M_PI, 1.0);
+  }
+  EXPECT_TRUE(r->result.ok()) << calib::to_string(r->result.status);
+}
+
+TEST(RelativeHeading, OrientationsContradictingTheGyrosAreNotUsed) {
+  sim::SimOutput out = low_noise_window(0, 4);
+  // The inverse rotation (a global-to-sensor convention read as sensor-to-global): no heading repairs that.
+  for (auto& row : out.rec.rows) {
+    auto& q = row[1].quat_wxyz;
+    q = {q[0], -q[1], -q[2], -q[3]};
+  }
+  const auto r = host::run_pipeline<double>(out.rec, host::PipelineOptions<double>());
+  ASSERT_TRUE(r.has_value()) << r.error();
+  EXPECT_EQ(r->result.status, calib::CalibStatus::kOrientationContradictsGyro);
+  EXPECT_TRUE(r->result.orientation_fallback);
+  EXPECT_EQ(r->result.method, Method::kSeelCorrected);
+  EXPECT_GT(r->result.orientation_check.mismatch[1], 0.5);
+  EXPECT_LT(r->result.orientation_check.mismatch[0], 0.1);
+  EXPECT_LT(r->result.orientation_check.mismatch[2], 0.1);
+  EXPECT_FALSE(r->result.heading.hip.estimated);  // nothing orientation-based ran
+  // The orientation-free fallback's answer is still the right one; it is only not called ok.
+  const Errors e = errors(r->result, out.truth);
+  EXPECT_LT(e.hip_m, 5e-3);
+  EXPECT_LT(e.knee_perp_m, 5e-3);
 }
 
 }  // namespace

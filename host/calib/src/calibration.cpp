@@ -25,6 +25,26 @@ nlohmann::ordered_json vec_or_null(const Vec3<double>& v) {
   return j;
 }
 
+nlohmann::ordered_json finite_or_null(double x) {
+  return std::isfinite(x) ? nlohmann::ordered_json(x) : nlohmann::ordered_json(nullptr);
+}
+
+constexpr double kDegPerRad = 180.0 / 3.14159265358979323846;
+
+nlohmann::ordered_json joint_heading_json(const calib::JointHeading<double>& h) {
+  if (!h.estimated) {
+    return {{"estimated", false}};
+  }
+  return {{"estimated", true},
+          {"applied", h.applied},
+          {"psi_deg", h.psi_rad * kDegPerRad},
+          {"sigma_deg", h.sigma_rad * kDegPerRad},
+          {"determined", h.determined},
+          {"significant", h.significant},
+          {"rms_given_mps2", std::sqrt(h.cost_given / std::max(1.0, static_cast<double>(h.rows)))},
+          {"rms_best_mps2", std::sqrt(h.cost_best / std::max(1.0, static_cast<double>(h.rows)))}};
+}
+
 const char* differentiator_name(calib::Differentiator d) {
   return d == calib::Differentiator::kFivePoint ? "five-point" : "savitzky-golay";
 }
@@ -56,7 +76,21 @@ nlohmann::ordered_json result_to_json(const PipelineResult<double>& p, const Pip
   j["knee"] = {{"model", r.knee_is_hinge ? "hinge" : "spherical"},
                {"hinge_fraction", r.knee_hinge_fraction},
                {"convention", r.hinge_convention_applied ? "closest_point" : "none"},
-               {"along_axis_shift_m", r.knee_along_axis_shift_m}};
+               {"along_axis_shift_m", r.knee_along_axis_shift_m},
+               {"along_axis", calib::to_string(r.knee_along_axis)},
+               {"along_axis_sigma_m", finite_or_null(r.knee_along_axis_sigma_m)},
+               {"along_axis_data_weight", r.knee_along_axis_weight},
+               {"along_axis_prior_m", options.calib.along_axis_prior_m}};
+  // Orientations: how well each IMU's orientation integrates its gyro, and each joint's relative heading.
+  j["orientation"] = {
+      {"gyro_mismatch", r.orientation_check.checked ? nlohmann::ordered_json::array({r.orientation_check.mismatch[0],
+                                                                                     r.orientation_check.mismatch[1],
+                                                                                     r.orientation_check.mismatch[2]})
+                                                    : nlohmann::ordered_json(nullptr)},
+      {"max_gyro_mismatch", options.calib.max_orientation_gyro_mismatch},
+      {"fallback", r.orientation_fallback ? "seel-corrected" : "none"},
+      {"heading_mode", calib::to_string(options.calib.heading.mode)},
+      {"heading", {{"hip", joint_heading_json(r.heading.hip)}, {"knee", joint_heading_json(r.heading.knee)}}}};
   j["axes_source"] = {
       {"hip", r.hip_axis_estimated ? (r.hip_axis_from_isolation ? "isolation_phase" : "whole_window") : "given"},
       {"knee", r.knee_axis_estimated ? (r.knee_axis_from_isolation ? "isolation_phase" : "whole_window") : "given"}};
@@ -100,6 +134,27 @@ std::string result_summary(const PipelineResult<double>& p) {
   if (p.orientation_fused) {
     s << "  orientations: computed by the 9D fusion (the recording has none)\n";
   }
+  if (r.orientation_fallback || r.status == calib::CalibStatus::kOrientationContradictsGyro) {
+    std::snprintf(buf, sizeof buf,
+                  "  orientations contradict the gyros (rate mismatch A %.2f, B %.2f, C %.2f): not used%s\n",
+                  r.orientation_check.mismatch[0], r.orientation_check.mismatch[1], r.orientation_check.mismatch[2],
+                  r.orientation_fallback ? ", seel-corrected ran instead" : "");
+    s << buf;
+  }
+  const struct {
+    const char* name;
+    const calib::JointHeading<double>& h;
+  } headings[] = {{"hip", r.heading.hip}, {"knee", r.heading.knee}};
+  for (const auto& jh : headings) {
+    if (jh.h.estimated) {
+      std::snprintf(buf, sizeof buf, "  %s relative heading %+.1f +- %.1f deg: %s\n", jh.name,
+                    jh.h.psi_rad * kDegPerRad, jh.h.sigma_rad * kDegPerRad,
+                    jh.h.applied       ? "corrected (the orientations' heading contradicts the joint constraint)"
+                    : !jh.h.determined ? "weakly determined, orientations used as given"
+                                       : "consistent with the orientations");
+      s << buf;
+    }
+  }
   const struct {
     const char* name;
     const Vec3<double>& l;
@@ -116,9 +171,9 @@ std::string result_summary(const PipelineResult<double>& p) {
   std::snprintf(buf, sizeof buf, "  excitation: hip %.2f, knee %.2f (1.00 = every direction known to 5 mm)\n",
                 r.excitation_hip, r.excitation_knee);
   s << buf;
-  std::snprintf(buf, sizeof buf, "  knee: %s, hinge fraction %.3f, along-axis convention %s\n",
-                r.knee_is_hinge ? "hinge" : "3-DOF", r.knee_hinge_fraction,
-                r.hinge_convention_applied ? "applied (closest point)" : "not applied");
+  std::snprintf(buf, sizeof buf, "  knee: %s, hinge fraction %.3f, along-axis component %s (data weight %.2f)\n",
+                r.knee_is_hinge ? "hinge" : "3-DOF", r.knee_hinge_fraction, calib::to_string(r.knee_along_axis),
+                r.knee_along_axis_weight);
   s << buf;
   return s.str();
 }

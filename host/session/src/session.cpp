@@ -176,7 +176,7 @@ ordered_json record_to_json(const proto::LeverArms& r) {
   j["method"] = r.method <= static_cast<std::uint8_t>(calib::Method::kAuto)
                     ? calib::to_string(static_cast<calib::Method>(r.method))
                     : "unknown";
-  j["status"] = r.status <= static_cast<std::uint8_t>(calib::CalibStatus::kAxisEstimationFailed)
+  j["status"] = r.status <= static_cast<std::uint8_t>(calib::CalibStatus::kOrientationContradictsGyro)
                     ? calib::to_string(static_cast<calib::CalibStatus>(r.status))
                     : "unknown";
   const char* names[] = {"l_mA", "l_mB", "l_nB", "l_nC"};

@@ -2,6 +2,7 @@
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
+#include <fstream>
 #include <memory>
 #include <mutex>
 #include <stdexcept>
@@ -12,6 +13,7 @@
 #include <unistd.h>
 
 #include "legcal/eval/eval.hpp"
+#include "legcal/eval/knee_family.hpp"
 #include "legcal/eval/real.hpp"
 #include "legcal/eval/realistic.hpp"
 #include "legcal/eval/report.hpp"
@@ -27,6 +29,7 @@ struct EvalArgs {
   unsigned threads = 2;
   bool no_plots = false;
   bool check = false;
+  bool knee_family = false;
   std::string conditions = "all";
   std::string split = "report";
   int bodies = 3;
@@ -84,6 +87,33 @@ class ProgressBar {
   std::mutex mutex_;
   int last_decile_ = 0;
 };
+
+int run_knee_family_command(const EvalArgs& a) {
+  std::error_code ec;
+  std::filesystem::create_directories(a.out, ec);
+  if (ec) {
+    std::fprintf(stderr, "legcal eval: cannot create '%s': %s\n", a.out.c_str(), ec.message().c_str());
+    return 2;
+  }
+  KneeFamilyOptions ko;
+  ko.bodies = a.bodies;
+  ko.seed = a.seed;
+  ko.threads = a.threads;
+  nlohmann::ordered_json res;
+  try {
+    res = run_knee_family(ko);
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "legcal eval: %s\n", e.what());
+    return 2;
+  }
+  res["command"] = "legcal eval --knee-family --bodies " + std::to_string(a.bodies) + " --seed " +
+                   std::to_string(a.seed) + " --threads " + std::to_string(a.threads) + " --out DIR";
+  const std::string md = knee_family_markdown(res) + "Made by `" + res["command"].get<std::string>() + "`.\n";
+  std::ofstream(a.out + "/knee_family.json") << res.dump(2) << "\n";
+  std::ofstream(a.out + "/knee_family.md") << md;
+  std::fputs(md.c_str(), stdout);
+  return 0;
+}
 
 int run_eval(const EvalArgs& a) {
   Options o;
@@ -184,6 +214,10 @@ void add_eval_command(CLI::App& app) {
   cmd->add_option("--threads", args->threads, "Worker threads")->check(CLI::Range(1, 256))->capture_default_str();
   cmd->add_flag("--no-plots", args->no_plots, "Skip the gnuplot figures");
   cmd->add_flag("--check", args->check, "Exit with status 3 when an acceptance target fails");
+  cmd->add_flag("--knee-family", args->knee_family,
+                "Instead: the knee family, knees 0-20 % off their hinge in steps of 1 % (clean type 1 and "
+                "realistic walking, --bodies seeds each), the knee's error against its anatomical centre per "
+                "fraction; writes knee_family.md and knee_family.json");
   cmd->add_option("--out", args->out, "Output directory (created if missing)")->required();
   CLI::Option* real =
       cmd->add_option("--real", args->real_dir,
@@ -194,6 +228,9 @@ void add_eval_command(CLI::App& app) {
           ->expected(0, 1);
   cmd->callback([args, conf, real]() {
     args->configurations_given = conf->count() > 0;
+    if (args->knee_family) {
+      std::exit(run_knee_family_command(*args));
+    }
     std::exit(real->count() > 0 ? run_real_command(args->real_dir, args->out, args->threads) : run_eval(*args));
   });
 }

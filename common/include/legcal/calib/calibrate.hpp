@@ -7,7 +7,10 @@
 #include <cstdint>
 #include <limits>
 
+#include <Eigen/QR>
+
 #include "legcal/axes/axes.hpp"
+#include "legcal/calib/heading.hpp"
 #include "legcal/calib/problems.hpp"
 #include "legcal/calib/sensor_error_model.hpp"
 #include "legcal/models/hinge.hpp"
@@ -47,6 +50,9 @@ enum class CalibStatus : std::uint8_t {
   kNeedsOrientation,        ///< the method needs S_quat_* and the recording has none
   kTooFewSamples,
   kAxisEstimationFailed,  ///< joint axes could not be estimated (no rotation?) and were not given
+  /// The orientations do not integrate the gyros (another frame convention, another sensor, garbage): they cannot
+  /// be repaired, so an orientation-based method fell back to seel-corrected; its answer is not trusted either.
+  kOrientationContradictsGyro,
 };
 
 [[nodiscard]] constexpr const char* to_string(CalibStatus s) noexcept {
@@ -58,15 +64,36 @@ enum class CalibStatus : std::uint8_t {
     case CalibStatus::kNeedsOrientation: return "needs_orientation";
     case CalibStatus::kTooFewSamples: return "too_few_samples";
     case CalibStatus::kAxisEstimationFailed: return "axis_estimation_failed";
+    case CalibStatus::kOrientationContradictsGyro: return "orientation_contradicts_gyro";
   }
   return "unknown";
 }
 
 enum class KneeModel : std::uint8_t {
-  kAuto,       ///< hinge when the relative rate is almost all about one axis (hinge_fraction_threshold)
+  /// The along-axis component by its information: a prior toward the closest point (sigma along_axis_prior_m),
+  /// so it is estimated where the data determine it and set by the convention where they don't, continuously.
+  kAuto,
   kHinge,      ///< 1 DOF: the along-axis component is unobservable and set by the convention
   kSpherical,  ///< 3 DOF: the along-axis component is estimated
 };
+
+/// Where the knee's along-axis component came from (KneeModel::kAuto: by the data weight w = I / (I + 1/prior^2)).
+enum class AlongAxisSource : std::uint8_t {
+  kClosestPoint,  ///< the convention (hinge model, seel-corrected, or w < 0.1)
+  kWeighted,      ///< between: w in [0.1, 0.9]
+  kEstimated,     ///< the data (spherical model, or w > 0.9)
+  kSolver,        ///< left where the solver put it (convention switched off)
+};
+
+[[nodiscard]] constexpr const char* to_string(AlongAxisSource s) noexcept {
+  switch (s) {
+    case AlongAxisSource::kClosestPoint: return "closest_point";
+    case AlongAxisSource::kWeighted: return "weighted";
+    case AlongAxisSource::kEstimated: return "estimated";
+    case AlongAxisSource::kSolver: return "solver";
+  }
+  return "unknown";
+}
 
 template <typename S>
 struct GivenAxis {
@@ -81,7 +108,18 @@ struct CalibOptions {
   GivenAxis<S> knee_axis_b;  ///< knee axis in B (give both or neither of the knee axes)
   GivenAxis<S> knee_axis_c;
   KneeModel knee_model = KneeModel::kAuto;
-  S hinge_fraction_threshold = S(0.9);
+  S hinge_fraction_threshold = S(0.9);  ///< the knee's description (knee_is_hinge) and the axis-isolation search
+  /// KneeModel::kAuto: 1-sigma of the prior that pulls the knee's along-axis component to the closest point. The
+  /// data's own sigma of that component (from the normal equations) must be well below it to move the knee centre:
+  /// at the prior's sigma the data get half the weight.
+  S along_axis_prior_m = S(0.01);
+  /// Model-error floor of the residual sigma behind that data sigma: exact synthetic data do not make a barely
+  /// excited direction look determined.
+  S along_axis_model_floor_mps2 = S(0.3);
+  /// Relative heading per joint (calib/heading.hpp), for the orientation-based methods.
+  HeadingOptions<S> heading;
+  /// Orientations whose rate disagrees with the gyro by more than this (rms ratio) are not used at all.
+  S max_orientation_gyro_mismatch = S(0.5);
   /// The hinge convention (models/hinge.hpp) on every method's knee vectors. Off only to reproduce the paper's
   /// uncorrected Seel column.
   bool apply_hinge_convention = true;
@@ -114,7 +152,15 @@ struct CalibResult {
   S knee_hinge_fraction = S(0);
   bool knee_is_hinge = true;
   bool hinge_convention_applied = false;
-  S knee_along_axis_shift_m = S(0);  ///< what the convention removed
+  S knee_along_axis_shift_m = S(0);  ///< the result's distance along the axis from the closest point
+  AlongAxisSource knee_along_axis = AlongAxisSource::kClosestPoint;
+  /// The data's own 1-sigma of the along-axis component (inf: not determined) and their weight against the prior.
+  S knee_along_axis_sigma_m = std::numeric_limits<S>::infinity();
+  S knee_along_axis_weight = S(0);
+  RelativeHeadings<S> heading;  ///< per joint: estimated, applied, value and sigma
+  OrientationGyroCheck<S> orientation_check;
+  /// The requested method needed orientations that contradict the gyros: seel-corrected ran instead.
+  bool orientation_fallback = false;
   S excitation_hip = S(0);
   S excitation_knee = S(0);
   int iterations = 0;
@@ -153,6 +199,27 @@ template <typename S>
   return solve_psd<S, 6>(a, p * ln.mtb);
 }
 
+/// Information (1 / variance, in the units of h) of the linear functional c'x when every other direction is
+/// estimated too: min x'hx over c'x = 1, the Schur complement of the complement of c. Zero when c'x is not
+/// determined (h singular in a direction with a component along c).
+template <typename S, int N>
+[[nodiscard]] S functional_information(const MatN<S, N>& h, const VecN<S, N>& c) noexcept {
+  const S cn2 = c.squaredNorm();
+  if (!(cn2 > S(0))) {
+    return S(0);
+  }
+  const VecN<S, N> x0 = c / cn2;
+  // An orthonormal basis of c's complement: the last N - 1 columns of the Householder reflection of c.
+  const Eigen::HouseholderQR<Eigen::Matrix<S, N, 1>> qr(c);
+  const MatN<S, N> q = qr.householderQ();
+  const Eigen::Matrix<S, N, N - 1> basis = q.template rightCols<N - 1>();
+  const MatN<S, N - 1> hr = basis.transpose() * h * basis;
+  const VecN<S, N - 1> b = basis.transpose() * (h * x0);
+  const VecN<S, N - 1> y = solve_psd<S, N - 1>(hr, b);
+  const S info = x0.dot(h * x0) - b.dot(y);
+  return info > S(0) ? info : S(0);
+}
+
 [[nodiscard]] inline int status_rank(solver::Status s) noexcept {
   return solver::converged(s) ? 0 : 1;
 }
@@ -161,16 +228,16 @@ template <typename S>
 
 /// Runs one calibration over a preprocessed window (calib/preprocess.hpp).
 template <typename S>
-[[nodiscard]] CalibResult<S> calibrate(FrameView<S> frames, S rate_hz, bool has_orientation,
-                                       const CalibOptions<S>& opt) noexcept {
+[[nodiscard]] CalibResult<S> calibrate(FrameView<S> input, S rate_hz, bool has_orientation_given,
+                                       const CalibOptions<S>& options) noexcept {
   CalibResult<S> r;
-  r.method = opt.method;
-  r.frames = static_cast<std::uint32_t>(frames.size());
-  if (frames.size() < 100) {
+  r.method = options.method;
+  r.frames = static_cast<std::uint32_t>(input.size());
+  if (input.size() < 100) {
     r.status = CalibStatus::kTooFewSamples;
     return r;
   }
-  for (const KinFrame<S>& f : frames) {
+  for (const KinFrame<S>& f : input) {
     for (const ImuKin<S>& s : f.imu) {
       if (!s.acc_mps2.allFinite() || !s.gyr_rad_s.allFinite() || !s.alpha_rad_s2.allFinite() ||
           !s.q_gs.coeffs().allFinite()) {
@@ -179,10 +246,38 @@ template <typename S>
       }
     }
   }
-  if (needs_orientation(opt.method) && !has_orientation) {
+  if (needs_orientation(options.method) && !has_orientation_given) {
     r.status = CalibStatus::kNeedsOrientation;
     return r;
   }
+
+  // Orientations that do not integrate the gyros are not used at all (an orientation-based method falls back to
+  // seel-corrected, and the status says why); those that do get each joint's relative heading checked against the
+  // joint constraint, and corrected where the data contradict it (calib/heading.hpp).
+  CalibOptions<S> opt = options;
+  bool has_orientation = has_orientation_given;
+  bool contradicts_gyro = false;
+  if (has_orientation) {
+    r.orientation_check = check_orientation_against_gyro(input, rate_hz);
+    for (const S m : r.orientation_check.mismatch) {
+      contradicts_gyro = contradicts_gyro || !(m <= opt.max_orientation_gyro_mismatch);
+    }
+    if (contradicts_gyro) {
+      has_orientation = false;
+      if (needs_orientation(opt.method)) {
+        opt.method = Method::kSeelCorrected;
+        r.method = opt.method;
+        r.orientation_fallback = true;
+      }
+    }
+  }
+  if (has_orientation) {
+    r.heading = estimate_relative_headings(input, opt.heading);
+  }
+  const bool heading_applied = r.heading.hip.applied || r.heading.knee.applied;
+  const HeadingCorrectedFrames<S> corrected(input, r.heading.hip.applied ? r.heading.hip.psi_rad : S(0),
+                                            r.heading.knee.applied ? r.heading.knee.psi_rad : S(0));
+  const FrameView<S> frames = heading_applied ? corrected.view() : input;
 
   // Joint axes.
   if (opt.knee_axis_b.given && opt.knee_axis_c.given) {
@@ -236,7 +331,28 @@ template <typename S>
     }
   }
   const VecN<S, 12> hinge_dir = models::hinge_null_direction(r.knee_axis_b, r.knee_axis_c);
-  const bool convention = opt.method == Method::kSeelCorrected || (opt.apply_hinge_convention && r.knee_is_hinge);
+  // Hard convention: seel-corrected (the paper's), or the hinge model asked for. Information-weighted: the auto
+  // knee model, a prior of along_axis_prior_m on the along-axis shift s = c'x from the closest point.
+  const bool convention =
+      opt.method == Method::kSeelCorrected || (opt.apply_hinge_convention && opt.knee_model == KneeModel::kHinge);
+  const bool weighted = !convention && opt.apply_hinge_convention && opt.knee_model == KneeModel::kAuto;
+  VecN<S, 12> c_shift = VecN<S, 12>::Zero();  // s = c'x = (r_nB . l_nB + r_nC . l_nC) / 2 (models/hinge.hpp)
+  c_shift.template segment<3>(6) = S(0.5) * r.knee_axis_b;
+  c_shift.template segment<3>(9) = S(0.5) * r.knee_axis_c;
+  const VecN<S, 6> c_knee = c_shift.template tail<6>();
+  const S prior_info = S(1) / (opt.along_axis_prior_m * opt.along_axis_prior_m);
+  // The data's information on s (units of 1/m^2) and their weight against the prior.
+  // The prior's row is along_prior_weight * s, in the data residuals' units (weight sigma_eff / prior).
+  S along_prior_weight = S(0);
+  S along_sigma_eff = S(0);
+  auto weigh_along_axis = [&](const MatN<S, 6>& h_knee, S sigma_mps2) {
+    along_sigma_eff = std::max(sigma_mps2, opt.along_axis_model_floor_mps2);
+    const S info = detail::functional_information<S, 6>(h_knee, c_knee) / (along_sigma_eff * along_sigma_eff);
+    r.knee_along_axis_sigma_m = info > S(0) ? S(1) / std::sqrt(info) : std::numeric_limits<S>::infinity();
+    r.knee_along_axis_weight = info / (info + prior_info);
+    along_prior_weight = along_sigma_eff * std::sqrt(prior_info);
+    return along_sigma_eff;
+  };
 
   // Solve.
   VecN<S, 12> x = opt.initial.stacked();
@@ -257,31 +373,51 @@ template <typename S>
     r.initial_cost = sh.initial_cost + sk.initial_cost;
     r.final_cost = sh.final_cost + sk.final_cost;
     r.residual_rms = std::sqrt(S(2) * r.final_cost / S(sh.residual_count + sk.residual_count));
+    if (weighted) {
+      // Seel's knee is its own problem: the prior's posterior in information form, (H + lambda cc') x = H x_hat, at
+      // the solver's linearisation (exact where the model is linear; H regular once the prior is in).
+      const MatN<S, 6> hk = h.template block<6, 6>(6, 6);
+      const S sigma_eff = weigh_along_axis(hk, r.residual_rms);
+      const S lambda = sigma_eff * sigma_eff * prior_info;
+      const MatN<S, 6> hp = hk + lambda * c_knee * c_knee.transpose();
+      x.template tail<6>() = detail::solve_psd<S, 6>(hp, VecN<S, 6>(hk * xk));
+      h.template block<6, 6>(6, 6) = hp;
+    }
   } else {
     const RelativeLinearNormals<S> normals = accumulate_relative_linear(frames);
     const LinearNormal<S>& hip = normals.hip;
     const LinearNormal<S>& knee = normals.knee;
     const VecN<S, 6> xh = detail::solve_psd<S, 6>(hip.mtm, hip.mtb);
     const VecN<S, 6> knee_c = hinge_dir.template tail<6>().normalized();
-    const VecN<S, 6> xk =
-        convention ? detail::solve_constrained(knee, knee_c) : detail::solve_psd<S, 6>(knee.mtm, knee.mtb);
+    VecN<S, 6> xk = convention ? detail::solve_constrained(knee, knee_c) : detail::solve_psd<S, 6>(knee.mtm, knee.mtb);
     VecN<S, 12> x_lin;
     x_lin << xh, xk;
     // The cost from the normal equations (x'Hx - 2x'g + b'b) cancels catastrophically near a good fit, in float
     // even to a negative number: take it from the residuals themselves.
-    solver::NormalEquations<S, 12> cost_pass;
-    cost_pass.reset(false, solver::Loss::kTrivial, S(1));
-    RelativeProblem<S>(frames, RelativeProblemConfig<S>()).evaluate(x_lin, cost_pass);
-    cost_pass.finish();
-    const S lin_cost = cost_pass.cost();
+    auto cost_at = [&](const VecN<S, 12>& xc) {
+      solver::NormalEquations<S, 12> cost_pass;
+      cost_pass.reset(false, solver::Loss::kTrivial, S(1));
+      RelativeProblem<S>(frames, RelativeProblemConfig<S>()).evaluate(xc, cost_pass);
+      cost_pass.finish();
+      return cost_pass.cost();
+    };
+    S lin_cost = cost_at(x_lin);
     const std::uint32_t rows = hip.rows + knee.rows;
     // The floor (1 um/s^2, far below any accelerometer's noise) keeps weights finite on exact synthetic data.
     const S sigma_a = std::max(std::sqrt(S(2) * lin_cost / S(rows > 12 ? rows - 12 : 1)), S(1e-6));
+    MatN<S, 6> knee_info = knee.mtm;
+    if (weighted) {
+      static_cast<void>(weigh_along_axis(knee.mtm, sigma_a));
+      knee_info += along_prior_weight * along_prior_weight * c_knee * c_knee.transpose();
+      xk = detail::solve_psd<S, 6>(knee_info, knee.mtb);
+      x_lin << xh, xk;
+      lin_cost = cost_at(x_lin);
+    }
     r.initial_cost = lin_cost;
     r.final_cost = lin_cost;
     r.residual_rms = sigma_a;
     h.template block<6, 6>(0, 0) = hip.mtm;
-    h.template block<6, 6>(6, 6) = knee.mtm;
+    h.template block<6, 6>(6, 6) = knee_info;
     x = x_lin;
     r.solver_status = solver::Status::kConvergedGradient;  // closed form: exact minimiser
     if (opt.method == Method::kCoupled || opt.method == Method::kAuto) {
@@ -307,6 +443,11 @@ template <typename S>
       if (convention) {
         // Keeps the along-axis direction well posed; the convention below sets it exactly.
         pc.hinge_prior_weight = std::sqrt(h.trace() / S(12)) * S(1e-3);
+        pc.knee_axis_b = r.knee_axis_b;
+        pc.knee_axis_c = r.knee_axis_c;
+      } else if (weighted) {
+        // The prior itself (its row is hinge_prior_weight [r_nB; r_nC]' x = 2 hinge_prior_weight s).
+        pc.hinge_prior_weight = S(0.5) * along_prior_weight;
         pc.knee_axis_b = r.knee_axis_b;
         pc.knee_axis_c = r.knee_axis_c;
       }
@@ -363,6 +504,14 @@ template <typename S>
     }
   }
 
+  if (weighted) {
+    // The data's information on s as the solver saw it (nuisance parameters marginalised, robust weights), the
+    // prior's rows taken out: what the reported sigma and weight describe.
+    const MatN<S, 12> h_data = h - along_prior_weight * along_prior_weight * c_shift * c_shift.transpose();
+    const S info = detail::functional_information<S, 12>(h_data, c_shift) / (along_sigma_eff * along_sigma_eff);
+    r.knee_along_axis_sigma_m = info > S(0) ? S(1) / std::sqrt(info) : std::numeric_limits<S>::infinity();
+    r.knee_along_axis_weight = info / (info + prior_info);
+  }
   LeverArms<S> lever = LeverArms<S>::from_stacked(x);
   if (convention) {
     const auto hc = models::hinge_closest_point(lever.l_nb_m, lever.l_nc_m, r.knee_axis_b, r.knee_axis_c);
@@ -370,33 +519,60 @@ template <typename S>
     lever.l_nc_m = hc.l_nc_m;
     r.knee_along_axis_shift_m = hc.shift_m;
     r.hinge_convention_applied = true;
+    r.knee_along_axis = AlongAxisSource::kClosestPoint;
+    r.knee_along_axis_weight = S(0);
+  } else {
+    r.knee_along_axis_shift_m = c_shift.dot(lever.stacked());
+    if (weighted) {
+      r.knee_along_axis = r.knee_along_axis_weight < S(0.1)   ? AlongAxisSource::kClosestPoint
+                          : r.knee_along_axis_weight > S(0.9) ? AlongAxisSource::kEstimated
+                                                              : AlongAxisSource::kWeighted;
+      r.hinge_convention_applied = r.knee_along_axis_weight < S(0.5);
+    } else {
+      r.knee_along_axis =
+          opt.knee_model == KneeModel::kSpherical ? AlongAxisSource::kEstimated : AlongAxisSource::kSolver;
+      r.knee_along_axis_weight = opt.knee_model == KneeModel::kSpherical ? S(1) : S(0);
+    }
   }
   r.lever = lever;
 
-  // Uncertainty. sigma^2 from the residuals; under the convention, the along-axis direction is fixed by
-  // definition, so the covariance is that of the constrained estimate.
+  // Uncertainty. sigma^2 from the residuals. Where the along-axis direction is set by the convention (or the prior
+  // outweighs the data), it is fixed by definition, so the covariance is that of the constrained estimate; the
+  // excitation never counts it (its own sigma is knee_along_axis_sigma_m).
   const S sigma2 = r.residual_rms * r.residual_rms;
-  MatN<S, 12> fim = sigma2 > S(0) ? MatN<S, 12>(h / sigma2) : h;
-  S pin = S(0);
-  if (convention) {
-    const MatN<S, 12> p = MatN<S, 12>::Identity() - hinge_dir * hinge_dir.transpose();
-    pin = fim.trace();
-    fim = p * fim * p + pin * hinge_dir * hinge_dir.transpose();
-  }
-  r.observability = observability::analyze_fim<S, 12>(fim, observability::default_rank_tolerance<S>());
-  if (convention && pin > S(0)) {
-    r.observability.covariance -= hinge_dir * hinge_dir.transpose() / pin;
-    for (int i = 0; i < 12; ++i) {
-      if (std::isfinite(r.observability.std(i))) {
-        r.observability.std(i) = std::sqrt(std::max(r.observability.covariance(i, i), S(0)));
+  const MatN<S, 12> fim_full = sigma2 > S(0) ? MatN<S, 12>(h / sigma2) : h;
+  auto observability_of = [&](bool pin_along_axis) {
+    MatN<S, 12> fim = fim_full;
+    S pin = S(0);
+    if (pin_along_axis) {
+      const MatN<S, 12> p = MatN<S, 12>::Identity() - hinge_dir * hinge_dir.transpose();
+      pin = fim.trace();
+      fim = p * fim * p + pin * hinge_dir * hinge_dir.transpose();
+    }
+    auto o = observability::analyze_fim<S, 12>(fim, observability::default_rank_tolerance<S>());
+    if (pin_along_axis && pin > S(0)) {
+      o.covariance -= hinge_dir * hinge_dir.transpose() / pin;
+      for (int i = 0; i < 12; ++i) {
+        if (std::isfinite(o.std(i))) {
+          o.std(i) = std::sqrt(std::max(o.covariance(i, i), S(0)));
+        }
       }
     }
-  }
+    return o;
+  };
+  const bool pinned = convention || (weighted && r.knee_along_axis_weight < S(0.5));
+  r.observability = observability_of(pinned);
   r.std_m = LeverArms<S>::from_stacked(r.observability.std);
   r.excitation_hip = observability::excitation_score(r.observability, 0, opt.excitation_reference_m);
-  r.excitation_knee = observability::excitation_score(r.observability, 6, opt.excitation_reference_m);
+  if (weighted && !pinned) {
+    r.excitation_knee = observability::excitation_score(observability_of(true), 6, opt.excitation_reference_m);
+  } else {
+    r.excitation_knee = observability::excitation_score(r.observability, 6, opt.excitation_reference_m);
+  }
 
-  if (!x.allFinite() || !solver::converged(r.solver_status)) {
+  if (contradicts_gyro) {
+    r.status = CalibStatus::kOrientationContradictsGyro;
+  } else if (!x.allFinite() || !solver::converged(r.solver_status)) {
     r.status = CalibStatus::kNoConvergence;
   } else if (r.excitation_hip < opt.min_excitation || r.excitation_knee < opt.min_excitation) {
     r.status = CalibStatus::kInsufficientExcitation;
