@@ -45,6 +45,26 @@ nlohmann::ordered_json result_to_json(const PipelineResult<double>& p, const Pip
               {"l_mB", vec_or_null(r.std_m.l_mb_m)},
               {"l_nB", vec_or_null(r.std_m.l_nb_m)},
               {"l_nC", vec_or_null(r.std_m.l_nc_m)}};
+  {
+    auto stacked = [](const VecN<double, 12>& v) {
+      nlohmann::ordered_json out = nlohmann::ordered_json::array();
+      for (int i = 0; i < 12; ++i) {
+        out.push_back(std::isfinite(v(i)) ? nlohmann::ordered_json(v(i)) : nlohmann::ordered_json(nullptr));
+      }
+      return out;
+    };
+    // The parts of "std" (calib/uncertainty.hpp): the score scatter (t-scaled), the coherent-misfit term at
+    // fraction 1, the white-noise Fisher sigma; stacked l_mA, l_mB, l_nB, l_nC.
+    j["uncertainty"] = {{"method", "block_score_sandwich"},
+                        {"valid", r.uncertainty_ok},
+                        {"blocks", r.uncertainty_blocks},
+                        {"block_s", options.calib.uncertainty.block_s},
+                        {"model_floor_m", options.calib.uncertainty.model_floor_m},
+                        {"coherent_fraction", options.calib.uncertainty.coherent_fraction},
+                        {"scatter_std_m", stacked(r.std_sandwich_m_stacked)},
+                        {"coherent_std_m", stacked(r.std_coherent_m_stacked)},
+                        {"fisher_std_m", stacked(r.std_fisher_m.stacked())}};
+  }
   j["hip_axis_B"] = vec(r.hip_axis_b);
   j["knee_axis_B"] = vec(r.knee_axis_b);
   j["knee_axis_C"] = vec(r.knee_axis_c);

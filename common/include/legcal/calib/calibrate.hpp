@@ -10,6 +10,7 @@
 #include "legcal/axes/axes.hpp"
 #include "legcal/calib/problems.hpp"
 #include "legcal/calib/sensor_error_model.hpp"
+#include "legcal/calib/uncertainty.hpp"
 #include "legcal/models/hinge.hpp"
 #include "legcal/observability/observability.hpp"
 #include "legcal/solver/lm.hpp"
@@ -95,6 +96,8 @@ struct CalibOptions {
   /// auto: estimate accelerometer biases and each joint's slowly varying relative-orientation error together
   /// with the lever arms (calib/sensor_error_model.hpp). Off: auto is (13) with the Huber loss only.
   bool sensor_error_model = true;
+  /// The reported covariance: block-score sandwich, model floor, small-sample scaling (calib/uncertainty.hpp).
+  UncertaintyOptions<S> uncertainty;
 };
 
 template <typename S>
@@ -104,6 +107,19 @@ struct CalibResult {
   solver::Status solver_status = solver::Status::kNoResiduals;
   LeverArms<S> lever;
   LeverArms<S> std_m;  ///< 1-sigma; the knee's along-axis part is excluded when the convention applies
+  /// The reported covariance of the 12 lever-arm components (m^2): the block-score sandwich with the model floor
+  /// (calib/uncertainty.hpp); std_m is the root of its diagonal. +inf in std_m where it could not be estimated.
+  MatN<S, 12> covariance_m2 = MatN<S, 12>::Zero();
+  LeverArms<S> std_fisher_m;    ///< the white-noise Fisher 1-sigma (a lower bound), for comparison
+  int uncertainty_blocks = 0;   ///< time blocks of the score scatter
+  bool uncertainty_ok = false;  ///< false: too few blocks or a failed factor; std_m is then infinite
+  /// The parts of std_m (stacked): the t-scaled score scatter alone, and the coherent-misfit term at fraction 1.
+  VecN<S, 12> std_sandwich_m_stacked = VecN<S, 12>::Zero();
+  VecN<S, 12> std_coherent_m_stacked = VecN<S, 12>::Zero();
+  /// First-half minus second-half solution (one-step estimate from the halves' scores) and its covariance under a
+  /// stationary window: what the gate's consistency test reads (calib/gate.hpp).
+  VecN<S, 12> halves_difference_m = VecN<S, 12>::Zero();
+  MatN<S, 12> halves_covariance_m2 = MatN<S, 12>::Zero();
   Vec3<S> hip_axis_b = Vec3<S>::Zero();
   Vec3<S> knee_axis_b = Vec3<S>::Zero();
   Vec3<S> knee_axis_c = Vec3<S>::Zero();
@@ -151,6 +167,14 @@ template <typename S>
   const S scale = ln.mtm.trace() / S(6);
   const MatN<S, 6> a = p * ln.mtm * p + scale * c * c.transpose();
   return solve_psd<S, 6>(a, p * ln.mtb);
+}
+
+/// Pins a hinge knee's along-axis direction (the convention fixes it) in the first 12 rows of h, so its factor is
+/// well posed; the covariance is projected off that direction afterwards.
+template <typename S, int N>
+void pin_direction(MatN<S, N>& h, const VecN<S, 12>& dir) noexcept {
+  const S w = h.template topLeftCorner<12, 12>().trace() / S(12);
+  h.template topLeftCorner<12, 12>() += w * dir * dir.transpose();
 }
 
 [[nodiscard]] inline int status_rank(solver::Status s) noexcept {
@@ -243,6 +267,11 @@ template <typename S>
   MatN<S, 12> h = MatN<S, 12>::Zero();  // J^T J of the data (and constraint) residuals at the solution
   solver::Options<S> so;
   so.max_iterations = opt.max_iterations;
+  SandwichResult<S, 12> sandwich;
+  const auto frames_per_block =
+      static_cast<std::uint32_t>(std::max(S(1), std::round(opt.uncertainty.block_s * rate_hz)));
+  const int min_blocks = opt.uncertainty.min_blocks;
+  const auto half_frames = static_cast<std::uint32_t>(frames.size() / 2);
   if (opt.method == Method::kSeel || opt.method == Method::kSeelCorrected) {
     solver::LevenbergMarquardt<S, 6> lm(so);
     VecN<S, 6> xh = x.template head<6>();
@@ -252,6 +281,23 @@ template <typename S>
     const auto sk = lm.solve(SeelJointProblem<S>(frames, Joint::kKnee), xk);
     h.template block<6, 6>(6, 6) = lm.normal_equations().jtj();
     x << xh, xk;
+    {
+      const auto hip_sw = sandwich_covariance<S, 6, 6>(SeelJointProblem<S>(frames, Joint::kHip), xh,
+                                                       MatN<S, 6>(h.template block<6, 6>(0, 0)), frames_per_block, 1,
+                                                       solver::Loss::kTrivial, S(1), min_blocks, half_frames);
+      MatN<S, 6> hk = h.template block<6, 6>(6, 6);
+      if (convention) {
+        const VecN<S, 6> d = hinge_dir.template tail<6>().normalized();
+        hk += hk.trace() / S(6) * d * d.transpose();
+      }
+      const auto knee_sw =
+          sandwich_covariance<S, 6, 6>(SeelJointProblem<S>(frames, Joint::kKnee), xk, hk, frames_per_block, 1,
+                                       solver::Loss::kTrivial, S(1), min_blocks, half_frames);
+      sandwich.ok = hip_sw.ok && knee_sw.ok;
+      sandwich.blocks = std::min(hip_sw.blocks, knee_sw.blocks);
+      sandwich.covariance.template block<6, 6>(0, 0) = hip_sw.covariance;
+      sandwich.covariance.template block<6, 6>(6, 6) = knee_sw.covariance;
+    }
     r.solver_status = detail::status_rank(sh.status) >= detail::status_rank(sk.status) ? sh.status : sk.status;
     r.iterations = sh.iterations + sk.iterations;
     r.initial_cost = sh.initial_cost + sk.initial_cost;
@@ -284,6 +330,15 @@ template <typename S>
     h.template block<6, 6>(6, 6) = knee.mtm;
     x = x_lin;
     r.solver_status = solver::Status::kConvergedGradient;  // closed form: exact minimiser
+    if (opt.method == Method::kRelative) {
+      MatN<S, 12> hp = h;
+      if (convention) {
+        detail::pin_direction<S, 12>(hp, hinge_dir);
+      }
+      sandwich =
+          sandwich_covariance<S, 12, 12>(RelativeProblem<S>(frames, RelativeProblemConfig<S>()), x, hp,
+                                         frames_per_block, 2, solver::Loss::kTrivial, S(1), min_blocks, half_frames);
+    }
     if (opt.method == Method::kCoupled || opt.method == Method::kAuto) {
       RelativeProblemConfig<S> pc;
       if (opt.method == Method::kCoupled) {
@@ -323,6 +378,12 @@ template <typename S>
         const S data_cost = std::max(problem.compressed_data_cost(x) + offset, S(0));
         r.residual_rms = std::sqrt(S(2) * data_cost / S(rows));
         h = lm.normal_equations().jtj();
+        MatN<S, 12> hp = h;
+        if (convention) {
+          detail::pin_direction<S, 12>(hp, hinge_dir);
+        }
+        sandwich = sandwich_covariance<S, 12, 12>(RelativeProblem<S>(frames, pc), x, hp, frames_per_block, 2,
+                                                  solver::Loss::kTrivial, S(1), min_blocks, half_frames);
       } else if (opt.sensor_error_model) {
         using Ext = SensorErrorProblem<S>;
         using Layout = typename Ext::Layout;
@@ -334,8 +395,17 @@ template <typename S>
         VecN<S, Ext::N> xe = VecN<S, Ext::N>::Zero();
         xe.template head<12>() = x;
         solver::LevenbergMarquardt<S, Ext::N> lme(so);
-        const auto summary = lme.solve(Ext(frames, ec), xe);
+        const Ext problem(frames, ec);
+        const auto summary = lme.solve(problem, xe);
         x = xe.template head<12>();
+        {
+          MatN<S, Ext::N> hp = lme.normal_equations().jtj();
+          if (convention) {
+            detail::pin_direction<S, Ext::N>(hp, hinge_dir);
+          }
+          sandwich = sandwich_covariance<S, Ext::N, 12>(problem, xe, hp, frames_per_block, 2, so.loss, so.loss_scale,
+                                                        min_blocks, half_frames);
+        }
         for (int q = 0; q < 3; ++q) {
           r.acc_bias_mps2[static_cast<std::size_t>(q)] = xe.template segment<3>(Layout::kBias + 3 * q);
         }
@@ -359,6 +429,12 @@ template <typename S>
         r.final_cost = summary.final_cost;
         r.residual_rms = std::sqrt(S(2) * summary.final_cost / S(summary.residual_count));
         h = lm.normal_equations().jtj();
+        MatN<S, 12> hp = h;
+        if (convention) {
+          detail::pin_direction<S, 12>(hp, hinge_dir);
+        }
+        sandwich = sandwich_covariance<S, 12, 12>(RelativeProblem<S>(frames, pc), x, hp, frames_per_block, 2, so.loss,
+                                                  so.loss_scale, min_blocks, half_frames);
       }
     }
   }
@@ -392,9 +468,53 @@ template <typename S>
       }
     }
   }
-  r.std_m = LeverArms<S>::from_stacked(r.observability.std);
-  r.excitation_hip = observability::excitation_score(r.observability, 0, opt.excitation_reference_m);
-  r.excitation_knee = observability::excitation_score(r.observability, 6, opt.excitation_reference_m);
+  r.std_fisher_m = LeverArms<S>::from_stacked(r.observability.std);
+  // The reported covariance: the sandwich (what the data scatter says) with the model floor; where the Fisher
+  // information already says unobservable, it stays so.
+  observability::Observability<S, 12> honest = r.observability;
+  r.uncertainty_blocks = sandwich.blocks;
+  r.uncertainty_ok = sandwich.ok;
+  if (sandwich.ok) {
+    MatN<S, 12> scatter = sandwich_scale(sandwich.blocks, opt.uncertainty) * sandwich.covariance;
+    if (convention) {
+      const MatN<S, 12> p = MatN<S, 12>::Identity() - hinge_dir * hinge_dir.transpose();
+      scatter = p * scatter * p;
+    }
+    // The coherent-misfit term: rows x the Fisher covariance is the lever-arm error a misfit of the observed rms
+    // would cause if all of it lay along the regressors (calib/uncertainty.hpp).
+    const S rows_per_joint = static_cast<S>(frames.size()) * (needs_orientation(opt.method) ? S(3) : S(1));
+    const MatN<S, 12> coherent = rows_per_joint * r.observability.covariance;
+    const S kappa = opt.uncertainty.coherent_fraction;
+    MatN<S, 12> cov = scatter + kappa * kappa * coherent;
+    cov.diagonal().array() += opt.uncertainty.model_floor_m * opt.uncertainty.model_floor_m;
+    if (convention) {
+      // The floor is isotropic in the observable directions only: the convention fixes the along-axis one.
+      const S f2 = opt.uncertainty.model_floor_m * opt.uncertainty.model_floor_m;
+      cov -= f2 * hinge_dir * hinge_dir.transpose();
+    }
+    for (int i = 0; i < 12; ++i) {
+      r.std_sandwich_m_stacked(i) = std::sqrt(std::max(scatter(i, i), S(0)));
+      r.std_coherent_m_stacked(i) = std::sqrt(std::max(coherent(i, i), S(0)));
+    }
+    honest.covariance = cov;
+    r.halves_difference_m = sandwich.halves_difference;
+    r.halves_covariance_m2 = sandwich.halves_variance_factor * sandwich.covariance;
+    if (convention) {
+      const MatN<S, 12> p = MatN<S, 12>::Identity() - hinge_dir * hinge_dir.transpose();
+      r.halves_difference_m = p * r.halves_difference_m;
+      r.halves_covariance_m2 = p * r.halves_covariance_m2 * p;
+    }
+    for (int i = 0; i < 12; ++i) {
+      honest.std(i) = std::isfinite(r.observability.std(i)) ? std::sqrt(std::max(cov(i, i), S(0)))
+                                                            : std::numeric_limits<S>::infinity();
+    }
+  } else {
+    honest.std.setConstant(std::numeric_limits<S>::infinity());
+  }
+  r.covariance_m2 = honest.covariance;
+  r.std_m = LeverArms<S>::from_stacked(honest.std);
+  r.excitation_hip = observability::excitation_score(honest, 0, opt.excitation_reference_m);
+  r.excitation_knee = observability::excitation_score(honest, 6, opt.excitation_reference_m);
 
   if (!x.allFinite() || !solver::converged(r.solver_status)) {
     r.status = CalibStatus::kNoConvergence;
