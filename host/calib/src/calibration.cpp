@@ -61,10 +61,29 @@ nlohmann::ordered_json result_to_json(const PipelineResult<double>& p, const Pip
                         {"block_s", options.calib.uncertainty.block_s},
                         {"model_floor_m", options.calib.uncertainty.model_floor_m},
                         {"coherent_fraction", options.calib.uncertainty.coherent_fraction},
+                        {"white_misfit_mps2", options.calib.uncertainty.white_misfit_mps2},
                         {"scatter_std_m", stacked(r.std_sandwich_m_stacked)},
                         {"coherent_std_m", stacked(r.std_coherent_m_stacked)},
                         {"fisher_std_m", stacked(r.std_fisher_m.stacked())}};
   }
+  auto joint_gate = [](const calib::JointGate<double>& g) {
+    nlohmann::ordered_json o;
+    o["verdict"] = calib::to_string(g.verdict);
+    o["reason"] = calib::to_string(g.reason);
+    o["hint"] = calib::to_string(g.hint);
+    o["accuracy_2sigma_m"] = std::isfinite(g.accuracy_2sigma_m) ? nlohmann::ordered_json(g.accuracy_2sigma_m)
+                                                                : nlohmann::ordered_json(nullptr);
+    o["halves_z"] = g.halves_z;
+    o["orientation_gyro_mismatch"] = g.orientation_gyro_mismatch;
+    o["rate_rms_rad_s"] = g.rate_rms_rad_s;
+    o["axis_spread"] = g.axis_spread;
+    return o;
+  };
+  j["gate"] = {{"ok", p.gate.ok()},
+               {"max_2sigma_m", options.gate.max_2sigma_m},
+               {"thigh_length_m", p.gate.thigh_length_m},
+               {"hip", joint_gate(p.gate.hip)},
+               {"knee", joint_gate(p.gate.knee)}};
   j["hip_axis_B"] = vec(r.hip_axis_b);
   j["knee_axis_B"] = vec(r.knee_axis_b);
   j["knee_axis_C"] = vec(r.knee_axis_c);
@@ -109,6 +128,38 @@ nlohmann::ordered_json result_to_json(const PipelineResult<double>& p, const Pip
   return j;
 }
 
+std::string gate_summary(const calib::GateResult<double>& g) {
+  std::string out;
+  char buf[320];
+  const struct {
+    const char* name;
+    const calib::JointGate<double>& j;
+  } joints[] = {{"hip", g.hip}, {"knee", g.knee}};
+  for (const auto& jt : joints) {
+    std::snprintf(buf, sizeof buf, "  %-4s %s", jt.name, calib::to_string(jt.j.verdict));
+    out += buf;
+    if (std::isfinite(jt.j.accuracy_2sigma_m)) {
+      std::snprintf(buf, sizeof buf, " (worst 2-sigma %.1f mm)", 1e3 * jt.j.accuracy_2sigma_m);
+      out += buf;
+    }
+    if (jt.j.reason != calib::GateReason::kNone) {
+      out += std::string(": ") + calib::to_string(jt.j.reason);
+      if (jt.j.reason == calib::GateReason::kThighLength) {
+        std::snprintf(buf, sizeof buf, " (thigh %.3f m)", g.thigh_length_m);
+        out += buf;
+      } else if (jt.j.reason == calib::GateReason::kHalvesDisagree) {
+        std::snprintf(buf, sizeof buf, " (%.1f sigma)", jt.j.halves_z);
+        out += buf;
+      }
+    }
+    if (jt.j.hint != calib::MotionHint::kNone) {
+      out += std::string("; ") + calib::to_string(jt.j.hint);
+    }
+    out += "\n";
+  }
+  return out;
+}
+
 std::string result_summary(const PipelineResult<double>& p) {
   const calib::CalibResult<double>& r = p.result;
   std::ostringstream s;
@@ -117,6 +168,7 @@ std::string result_summary(const PipelineResult<double>& p) {
                 calib::to_string(r.method), calib::to_string(r.status), solver::to_string(r.solver_status),
                 r.iterations, r.residual_rms);
   s << buf;
+  s << gate_summary(p.gate);
   if (p.orientation_fused) {
     s << "  orientations: computed by the 9D fusion (the recording has none)\n";
   }
@@ -129,8 +181,9 @@ std::string result_summary(const PipelineResult<double>& p) {
               {"l_nB", r.lever.l_nb_m, r.std_m.l_nb_m},
               {"l_nC", r.lever.l_nc_m, r.std_m.l_nc_m}};
   for (const auto& row : rows) {
-    std::snprintf(buf, sizeof buf, "  %s = [%+8.4f %+8.4f %+8.4f] m   1-sigma [%.1f %.1f %.1f] mm\n", row.name,
-                  row.l.x(), row.l.y(), row.l.z(), 1e3 * row.sd.x(), 1e3 * row.sd.y(), 1e3 * row.sd.z());
+    std::snprintf(buf, sizeof buf, "  %s = [%+8.4f %+8.4f %+8.4f] m   +-2 sigma [%.1f %.1f %.1f] mm  (%s)\n", row.name,
+                  row.l.x(), row.l.y(), row.l.z(), 2e3 * row.sd.x(), 2e3 * row.sd.y(), 2e3 * row.sd.z(),
+                  row.name[2] == 'm' ? calib::to_string(p.gate.hip.verdict) : calib::to_string(p.gate.knee.verdict));
     s << buf;
   }
   std::snprintf(buf, sizeof buf, "  excitation: hip %.2f, knee %.2f (1.00 = every direction known to 5 mm)\n",

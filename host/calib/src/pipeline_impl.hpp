@@ -93,6 +93,8 @@ Expected<PipelineResult<S>, std::string> run_pipeline(const io::Recording& rec, 
   out.orientation_fused = fuse;
   out.result = calib::calibrate<S>(Span<const KinFrame<S>>(pre.data(), pre.size()), out.solver_rate_hz,
                                    window->has_orientation, options.calib);
+  out.gate = calib::evaluate_gate<S>(Span<const KinFrame<S>>(pre.data(), pre.size()), out.solver_rate_hz,
+                                     window->has_orientation, out.result, options.gate);
   return out;
 }
 

@@ -121,7 +121,7 @@ RealisticEstimator pipeline_estimator(const std::string& method) {
             e.excitation_knee = c.excitation_knee;
             e.iterations = c.iterations;
             const Json full = host::result_to_json(*r, po);
-            for (const char* key : {"method", "solver_status", "knee", "axes_source", "window", "preprocessing", "uncertainty", "gate"}) {
+            for (const char* key : {"method", "solver_status", "knee", "axes_source", "window", "preprocessing", "uncertainty", "gate", "residual_rms"}) {
               if (full.contains(key)) {
                 e.details[key] = full[key];
               }

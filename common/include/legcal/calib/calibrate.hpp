@@ -484,8 +484,12 @@ template <typename S>
     // would cause if all of it lay along the regressors (calib/uncertainty.hpp).
     const S rows_per_joint = static_cast<S>(frames.size()) * (needs_orientation(opt.method) ? S(3) : S(1));
     const MatN<S, 12> coherent = rows_per_joint * r.observability.covariance;
+    // Only the misfit beyond the sensors' white noise can be coherent with the regressors.
+    const S rho2 = r.residual_rms * r.residual_rms;
+    const S white2 = opt.uncertainty.white_misfit_mps2 * opt.uncertainty.white_misfit_mps2;
+    const S excess = rho2 > white2 ? (rho2 - white2) / rho2 : S(0);
     const S kappa = opt.uncertainty.coherent_fraction;
-    MatN<S, 12> cov = scatter + kappa * kappa * coherent;
+    MatN<S, 12> cov = scatter + kappa * kappa * excess * coherent;
     cov.diagonal().array() += opt.uncertainty.model_floor_m * opt.uncertainty.model_floor_m;
     if (convention) {
       // The floor is isotropic in the observable directions only: the convention fixes the along-axis one.

@@ -34,11 +34,14 @@ namespace legcal::calib {
 template <typename S>
 struct UncertaintyOptions {
   S block_s = S(1);            ///< time block of the score scatter (longer than the residual correlation)
-  S model_floor_m = S(0.003);  ///< per component, in quadrature: the IMU moving on its segment, the joint model
+  S model_floor_m = S(0.004);  ///< per component, in quadrature: the IMU moving on its segment, the joint model
   bool small_sample_t = true;  ///< scale by (t_{G-1, 0.975} / 1.96)^2
   int min_blocks = 4;          ///< fewer blocks: no scatter estimate, the covariance is infinite
   /// Share of the misfit taken to lie along the regressors (the coherent-misfit term): kappa^2 rows H^-1 sigma^2.
-  S coherent_fraction = S(0);
+  S coherent_fraction = S(0.3);
+  /// Residual rms (m/s^2) the sensors' white noise alone leaves after preprocessing (consumer MEMS): only the misfit
+  /// beyond it, rho^2 - this^2, enters the coherent-misfit term.
+  S white_misfit_mps2 = S(0.03);
 };
 
 /// Accumulates sum_b c_b c_b^T with c_b = (H^-1 g_b).head<M>() over time blocks of `calls_per_block` data residual

@@ -8,6 +8,7 @@
 
 #include "legcal/calib/calibrate.hpp"
 #include "legcal/calib/calibrate_float.hpp"
+#include "legcal/calib/gate.hpp"
 #include "legcal/calib/preprocess.hpp"
 #include "legcal/fusion/fusion.hpp"
 #include "legcal/io/recording.hpp"
@@ -28,13 +29,14 @@ inline constexpr std::size_t kMaxWindowSamples = 720000;
 
 /// What the pipeline refuses before it filters anything, each with a message naming the IMU, the sample and the
 /// fix: a window that is empty or too long, time that does not increase, NaN or Inf, acceleration that is not in
-/// m/s^2 (median |acc| below 0.5 g, at rest if the IMU rests, else over the window: in g it is about 1; or above 10 g), rate that looks like deg/s (beyond any MEMS range in
-/// rad/s), and saturated samples (three or more at an axis' extreme, that extreme a sensor range or the wire's limit:
-/// the range clipped the movement, and a clipped window biases the lever arms).
+/// m/s^2 (median |acc| below 0.5 g, at rest if the IMU rests, else over the window: in g it is about 1; or above 10 g),
+/// rate that looks like deg/s (beyond any MEMS range in rad/s), and saturated samples (three or more at an axis'
+/// extreme, that extreme a sensor range or the wire's limit: the range clipped the movement, and a clipped window
+/// biases the lever arms).
 [[nodiscard]] Expected<void, std::string> check_recording(const io::Recording& rec);
 
-/// check_recording, then checks that A, B and C are all present and the sampling is uniform enough for fixed-step filters
-/// (every step within 25 % of the median), then converts to frames (alpha not yet computed).
+/// check_recording, then checks that A, B and C are all present and the sampling is uniform enough for fixed-step
+/// filters (every step within 25 % of the median), then converts to frames (alpha not yet computed).
 template <typename S>
 [[nodiscard]] Expected<FrameWindow<S>, std::string> to_frames(const io::Recording& rec);
 
@@ -42,6 +44,7 @@ template <typename S>
 struct PipelineOptions {
   calib::PreprocessOptions<S> preprocess;
   calib::CalibOptions<S> calib;
+  calib::GateOptions<S> gate;  ///< the per-joint verdict (calib/gate.hpp)
   /// A recording without any quaternion columns but with mag for A, B and C gets its orientations from the hub's
   /// 9D filter (common/fusion), so the orientation-based methods can run. 6D is not used: each IMU's heading
   /// would start at its own zero, and relative orientations would be wrong by those offsets.
@@ -52,6 +55,7 @@ struct PipelineOptions {
 template <typename S>
 struct PipelineResult {
   calib::CalibResult<S> result;
+  calib::GateResult<S> gate;  ///< per joint: ok, needs_more_motion, inconsistent or implausible
   S input_rate_hz = S(0);
   S solver_rate_hz = S(0);
   std::size_t input_frames = 0;
@@ -66,6 +70,9 @@ template <typename S>
 /// The result JSON documented in the README ("legcal calibrate").
 [[nodiscard]] nlohmann::ordered_json result_to_json(const PipelineResult<double>& r,
                                                     const PipelineOptions<double>& options);
+
+/// The gate's verdict per joint, one line each ("  hip  ok (worst 2-sigma 6.1 mm)").
+[[nodiscard]] std::string gate_summary(const calib::GateResult<double>& gate);
 
 /// Human-readable summary (a few lines).
 [[nodiscard]] std::string result_summary(const PipelineResult<double>& r);
