@@ -2,7 +2,7 @@
 # simulator, with the report and the plots.
 find_package(nlohmann_json 3 REQUIRED)
 find_package(CLI11 REQUIRED)
-add_library(legcal_eval STATIC src/eval.cpp src/realistic.cpp src/realistic_report.cpp src/report.cpp src/eval_cli.cpp)
+add_library(legcal_eval STATIC src/eval.cpp src/realistic.cpp src/realistic_report.cpp src/trust_report.cpp src/report.cpp src/eval_cli.cpp)
 # The real recordings (eval --real): datasets readers through libmatio.
 target_sources(legcal_eval PRIVATE src/real.cpp src/real_heading.cpp src/real_report.cpp src/real_cli.cpp)
 target_include_directories(legcal_eval PUBLIC include PRIVATE src)

@@ -845,6 +845,17 @@ void Session::on_solved_locked(SolveOutput out, std::uint64_t now_us) {
                   std::string("calibration status ") + calib::to_string(r.status) + ": not pushed", now_us);
     return;
   }
+  if (!solved_->result.gate.ok()) {
+    // Only a result whose every joint the gate calls ok goes to the hub (calib/gate.hpp); the verdicts are in the
+    // history entry.
+    const calib::GateResult<double>& g = solved_->result.gate;
+    finish_locked(OpState::kFailed, "not_ok",
+                  std::string("gate: hip ") + calib::to_string(g.hip.verdict) + " (" + calib::to_string(g.hip.reason) +
+                      "), knee " + calib::to_string(g.knee.verdict) + " (" + calib::to_string(g.knee.reason) +
+                      "): not pushed",
+                  now_us);
+    return;
+  }
   std::uint32_t gen = device_record_ ? device_record_->generation : 0;
   if (doc_.contains("last_generation") && doc_["last_generation"].is_number_unsigned()) {
     gen = std::max(gen, doc_["last_generation"].get<std::uint32_t>());
@@ -905,6 +916,13 @@ void Session::finish_locked(OpState final_state, const std::string& outcome, con
     e["window_s"] = op_elapsed_s_;
     e["frames"] = op_frames_;
     e["window_restarts"] = window_restarts_;
+    // What the window lost on the way: restarts (a long gap, a hub restart, a clock jump) and the samples filled
+    // in or skipped; a calibration never ends without saying so.
+    e["dropped"] = {{"window_restarts", window_restarts_},
+                    {"last_restart_reason", last_restart_reason_},
+                    {"interpolated_samples", interpolated_samples_},
+                    {"unusable_samples", unusable_samples_},
+                    {"time_jumps", time_jumps_}};
     e["excitation"] = {{"hip", op_excitation_.hip.score}, {"knee", op_excitation_.knee.score}};
   }
   const bool pushed = pushing_.has_value() &&
@@ -924,6 +942,13 @@ void Session::finish_locked(OpState final_state, const std::string& outcome, con
                      {"verified", outcome == "verified" ? ms_between(t_complete_us_, now_us) : -1.0}};
   if (solved_ && solved_->input_ok) {
     e["result"] = solved_->json;
+    const calib::GateResult<double>& g = solved_->result.gate;
+    e["verdict"] = {{"hip", calib::to_string(g.hip.verdict)},
+                    {"hip_reason", calib::to_string(g.hip.reason)},
+                    {"knee", calib::to_string(g.knee.verdict)},
+                    {"knee_reason", calib::to_string(g.knee.reason)}};
+  } else if (op_kind_ == "calibration") {
+    e["verdict"] = {{"hip", "not_solved"}, {"hip_reason", outcome}, {"knee", "not_solved"}, {"knee_reason", outcome}};
   }
   doc_["history"].push_back(e);
   while (doc_["history"].size() > config_.history_limit) {

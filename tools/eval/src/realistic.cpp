@@ -12,6 +12,7 @@
 #include "legcal/sim/body/rng.hpp"
 #include "legcal/sim/simulator.hpp"
 #include "pool.hpp"
+#include "trust_report.hpp"
 
 namespace legcal::eval {
 namespace {
@@ -121,7 +122,8 @@ RealisticEstimator pipeline_estimator(const std::string& method) {
             e.excitation_knee = c.excitation_knee;
             e.iterations = c.iterations;
             const Json full = host::result_to_json(*r, po);
-            for (const char* key : {"method", "solver_status", "knee", "axes_source", "window", "preprocessing", "uncertainty", "gate", "residual_rms"}) {
+            for (const char* key : {"method", "solver_status", "knee", "axes_source", "window", "preprocessing",
+                                    "uncertainty", "gate", "residual_rms"}) {
               if (full.contains(key)) {
                 e.details[key] = full[key];
               }
@@ -307,6 +309,7 @@ nlohmann::ordered_json run_realistic(const RealisticOptions& opt, const std::vec
                  {"window_count", total},
                  {"elapsed_s", std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count()}};
   out["windows"] = windows;
+  out["trust"] = trust_summary(out);
   return out;
 }
 

@@ -13,6 +13,7 @@
 #include "legcal/io/file.hpp"
 #include "legcal/sim/simulator.hpp"
 #include "realistic_report.hpp"
+#include "trust_report.hpp"
 
 namespace legcal::eval {
 namespace {
@@ -401,12 +402,23 @@ std::string write_report(const nlohmann::ordered_json& res, const Options& opt) 
       plot_note = "gnuplot is not installed: no figures (tools/run installs gnuplot-nox).\n\n";
     }
   }
+  bool coverage_plotted = false;
+  if (opt.plots && res.contains("realistic") && have_gnuplot()) {
+    const std::string e = write_coverage_plot(res["realistic"], dir);
+    if (!e.empty()) {
+      return e;
+    }
+    coverage_plotted = true;
+  }
   std::ostringstream o;
   o << "# legcal eval: lever-arm accuracy on the realistic condition and the paper's experiments\n\n";
   o << "Made by `legcal eval" << (res.contains("command") ? res["command"].get<std::string>() : std::string())
     << "`.\n\n";
   if (res.contains("realistic")) {
     o << realistic_report_md(res["realistic"]) << "\n";
+    if (res["realistic"].contains("trust")) {
+      o << trust_report_md(res["realistic"]["trust"], coverage_plotted) << "\n";
+    }
   }
   o << "## Targets\n\n| target | measured | required | |\n|---|---|---|---|\n";
   for (const Target& t : evaluate_targets(res)) {
