@@ -8,6 +8,7 @@
 
 #include "legcal/calib/calibrate.hpp"
 #include "legcal/calib/calibrate_float.hpp"
+#include "legcal/calib/gate.hpp"
 #include "legcal/calib/preprocess.hpp"
 #include "legcal/fusion/fusion.hpp"
 #include "legcal/host/adapt.hpp"
@@ -44,6 +45,7 @@ template <typename S>
 struct PipelineOptions {
   calib::PreprocessOptions<S> preprocess;
   calib::CalibOptions<S> calib;
+  calib::GateOptions<S> gate;  ///< the per-joint verdict (calib/gate.hpp)
   /// A recording without any quaternion columns but with mag for A, B and C gets its orientations from the hub's
   /// 9D filter (common/fusion), so the orientation-based methods can run. 6D is not used: each IMU's heading
   /// would start at its own zero, and relative orientations would be wrong by those offsets.
@@ -56,6 +58,7 @@ struct PipelineOptions {
 template <typename S>
 struct PipelineResult {
   calib::CalibResult<S> result;
+  calib::GateResult<S> gate;  ///< per joint: ok, needs_more_motion, inconsistent or implausible
   S input_rate_hz = S(0);
   S solver_rate_hz = S(0);
   std::size_t input_frames = 0;
@@ -79,6 +82,9 @@ template <typename S>
 
 /// The result JSON's `preprocessing` section.
 [[nodiscard]] nlohmann::ordered_json preprocessing_json(const PreprocessReport& r, const AdaptOptions& o);
+
+/// The gate's verdict per joint, one line each ("  hip  ok (worst 2-sigma 6.1 mm)").
+[[nodiscard]] std::string gate_summary(const calib::GateResult<double>& gate);
 
 /// Human-readable summary (a few lines).
 [[nodiscard]] std::string result_summary(const PipelineResult<double>& r);
