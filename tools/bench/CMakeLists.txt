@@ -19,3 +19,9 @@ find_package(CLI11 REQUIRED)
 add_executable(legcal_daemon_bench daemon_bench.cpp)
 target_link_libraries(legcal_daemon_bench PRIVATE legcal_daemon_core legcal_fake_hub_lib legcal_sim CLI11::CLI11
                       legcal_warnings)
+
+# legcal_device_bench: plug-in calibration accuracy through legcald and legcal-hub-sim processes, per motion,
+# seed and hub fusion (tools/run bench-device).
+add_executable(legcal_device_bench device_bench.cpp)
+target_link_libraries(legcal_device_bench PRIVATE legcal_daemon_client Eigen3::Eigen CLI11::CLI11 legcal_warnings)
+

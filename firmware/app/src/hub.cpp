@@ -60,6 +60,9 @@ bool Hub::send(const M& m) noexcept {
 
 void Hub::start() noexcept {
   fusion_params_ = fusion::Params<float>{};
+  if (!board_.mag_fitted) {
+    config_.mag_enabled = 0;
+  }
   apply_config(config_);
   const auto loaded = store_.load();
   if (loaded) {
@@ -489,6 +492,10 @@ void Hub::on_packet(const proto::PacketView& p) noexcept {
       }
       if (m->mag_enabled > 1) {
         nack(p, NackReason::kBadPayload, m->mag_enabled);
+        return;
+      }
+      if (m->mag_enabled != 0 && !board_.mag_fitted) {
+        nack(p, NackReason::kOutOfRange, m->mag_enabled);
         return;
       }
       if (recal_.busy()) {

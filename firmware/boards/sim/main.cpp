@@ -23,6 +23,7 @@ int run(const legcal::firmware::boards::HubOptions& hub, const legcal::firmware:
   legcal::firmware::app::BoardInfo board;
   board.serial = hub.serial != 0 ? hub.serial : serial_from_seed(emu.seed);
   board.hw_version = kHwVersion;
+  board.mag_fitted = emu.mag_fitted;
 
   HostClock clock(hub.time_mode(), hub.speed);
   EmulatedImus imus(emu, clock, hub.duration_s);

@@ -1,5 +1,6 @@
 #include "legcal/firmware/boards/emulated_imus.hpp"
 
+#include <algorithm>
 #include <cstdio>
 #include <random>
 #include <stdexcept>
@@ -44,6 +45,24 @@ void add_emulator_options(CLI::App& app, EmulatorOptions& o) {
   app.add_option("--nak-for", o.nak_for_s, "Seconds the chip keeps NAKing (0 = for good)")
       ->check(CLI::NonNegativeNumber)
       ->capture_default_str();
+  app.add_flag(
+      "--no-mag", [&o](std::int64_t) { o.mag_fitted = false; },
+      "6-axis IMUs: the chips have no magnetometer and the hub fuses gyro and accelerometer only (6D)");
+  app.add_option("--mag-disturbances", o.mag_disturbances,
+                 "Magnetic-disturbance episodes per IMU (a field added to the chip's magnetometer, random direction)")
+      ->check(CLI::Range(0, static_cast<int>(BodyMotion::kMaxMagEpisodes / 3)))
+      ->capture_default_str();
+  app.add_option("--mag-disturbance-s", o.mag_disturbance_s, "Length of each episode in seconds")
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
+  app.add_option("--mag-disturbance-ut", o.mag_disturbance_ut, "Disturbing field in uT (earth: about 45 uT)")
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
+  app.add_option("--mag-disturbance-span", o.mag_disturbance_span_s,
+                 "Episodes start uniformly within the first this many seconds of hub time minus their length "
+                 "(default: the daemon's default window)")
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
 }
 
 BodyMotion::BodyMotion(const sim::SimConfig& config, bool sensor_errors) : config_(config), model_(config) {
@@ -67,6 +86,26 @@ BodyMotion::BodyMotion(const sim::SimConfig& config, bool sensor_errors) : confi
   }
 }
 
+void BodyMotion::set_mag_disturbances(const EmulatorOptions& options) {
+  episodes_.clear();
+  std::mt19937_64 rng(config_.seed ^ 0x3A6D'1571'0000'0017ULL);
+  std::uniform_real_distribution<double> uniform(0.0, 1.0);
+  std::normal_distribution<double> normal(0.0, 1.0);
+  const double span_s = std::max(0.0, options.mag_disturbance_span_s - options.mag_disturbance_s);
+  for (std::size_t s = 0; s < imus_.size(); ++s) {
+    for (int k = 0; k < options.mag_disturbances && episodes_.size() < kMaxMagEpisodes; ++k) {
+      MagEpisode e;
+      e.imu = s;
+      e.t0_s = uniform(rng) * span_s;
+      e.t1_s = e.t0_s + options.mag_disturbance_s;
+      Eigen::Vector3d dir(normal(rng), normal(rng), normal(rng));
+      dir = dir.norm() > 0.0 ? Eigen::Vector3d(dir.normalized()) : Eigen::Vector3d::UnitX();
+      e.field_G_ut = options.mag_disturbance_ut * dir;
+      episodes_.push_back(e);
+    }
+  }
+}
+
 hal::sim::MotionSource BodyMotion::source(std::size_t imu) const noexcept {
   return {&BodyMotion::sample, &imus_.at(imu)};
 }
@@ -84,7 +123,14 @@ hal::sim::MotionSample BodyMotion::sample(const void* context, std::uint64_t t_u
   const sim::ImuKinematics& k = m->body->state_at(t_us).imu[m->index];
   const Eigen::Vector3d f = k.specific_force_mps2().cwiseProduct(m->acc_scale) + m->acc_bias_mps2;
   const Eigen::Vector3d w = k.omega_rad_s.cwiseProduct(m->gyr_scale) + m->gyr_bias_rad_s;
-  const Eigen::Vector3d b = k.R_GS.transpose() * sim::kEarthField_ut;
+  Eigen::Vector3d field_G = sim::kEarthField_ut;
+  const double t_s = static_cast<double>(t_us) * 1e-6;
+  for (const MagEpisode& e : m->body->episodes_) {
+    if (e.imu == m->index && t_s >= e.t0_s && t_s < e.t1_s) {
+      field_G += e.field_G_ut;
+    }
+  }
+  const Eigen::Vector3d b = k.R_GS.transpose() * field_G;
   hal::sim::MotionSample out;
   for (Eigen::Index i = 0; i < 3; ++i) {
     const auto u = static_cast<std::size_t>(i);
@@ -109,6 +155,7 @@ EmulatedImus::EmulatedImus(const EmulatorOptions& options, hal::Clock& clock, do
     options.configure_body(&c);
   }
   body_ = std::make_unique<BodyMotion>(c, mems);
+  body_->set_mag_disturbances(options);
   const sim::NoiseConfig n = sim::consumer_mems(c.rate_hz);
   for (std::size_t s = 0; s < chips_.size(); ++s) {
     chips_[s] = std::make_unique<Chip>(clock, clock, static_cast<std::uint8_t>(s));
@@ -121,6 +168,7 @@ EmulatedImus::EmulatedImus(const EmulatorOptions& options, hal::Clock& clock, do
     noise.mag_sigma_ut = mems ? n.mag_noise_ut : kDitherMag_ut;
     noise.seed = options.seed * 0x9E37'79B9'7F4A'7C15ULL + s + 1;
     chip.emulator.set_noise(noise);
+    chip.emulator.set_mag_present(options.mag_fitted);
   }
   if (!options.nak_imu.empty()) {
     nak_imu_ = options.nak_imu[0] - 'A';
@@ -170,6 +218,12 @@ std::string EmulatedImus::describe() const {
   if (a.soft_tissue > 0.0 || a.wobble > 0.0 || a.impact > 0.0 || !a.slips.empty()) {
     s += ", artefacts (soft tissue " + std::to_string(a.soft_tissue) + ", wobble " + std::to_string(a.wobble) +
          ", impact " + std::to_string(a.impact) + ", " + std::to_string(a.slips.size()) + " slips)";
+  }
+  if (!options_.mag_fitted) {
+    s += ", no magnetometers (6D)";
+  }
+  if (!body_->mag_episodes().empty()) {
+    s += ", " + std::to_string(body_->mag_episodes().size()) + " magnetic-disturbance episodes";
   }
   if (nak_imu_ >= 0) {
     s += ", IMU " + options_.nak_imu + " NAKs from " + std::to_string(options_.nak_from_s) + " s";

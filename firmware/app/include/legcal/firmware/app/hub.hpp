@@ -26,6 +26,8 @@ struct BoardInfo {
   std::uint64_t serial = 0;
   std::uint16_t hw_version = 0;
   std::array<std::uint8_t, kImuCount> imu_port{{0, 1, 2}};
+  /// False on a board whose IMUs have no magnetometer (6-axis parts): the hub starts with it off and fuses 6D.
+  bool mag_fitted = true;
 };
 
 struct HubStats {

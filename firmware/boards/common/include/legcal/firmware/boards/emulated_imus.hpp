@@ -12,6 +12,7 @@
 #include <functional>
 #include <memory>
 #include <string>
+#include <vector>
 
 #include <CLI/CLI.hpp>
 #include <Eigen/Core>
@@ -34,6 +35,15 @@ struct EmulatorOptions {
   std::string nak_imu;  ///< "A", "B" or "C": that chip stops answering (every access NAKs)
   double nak_from_s = 0.0;
   double nak_for_s = 0.0;  ///< 0: for good
+  /// false: the chips have no magnetometer (AK09916 absent) and the board says so, so the hub fuses 6D.
+  bool mag_fitted = true;
+  /// Magnetic-disturbance episodes per IMU (steel racks, weight plates): each adds a field of mag_disturbance_ut
+  /// in a random direction (G frame, fixed over the episode) to that chip's magnetometer for mag_disturbance_s,
+  /// starting at a time drawn uniformly in [0, mag_disturbance_span_s - mag_disturbance_s] of hub time.
+  int mag_disturbances = 0;
+  double mag_disturbance_s = 5.0;
+  double mag_disturbance_ut = 30.0;
+  double mag_disturbance_span_s = 30.0;
   /// Applied to the body model's configuration after the options above (the sim board's motion and artefact
   /// options, legcal/sim/body_options.hpp); may throw std::invalid_argument.
   std::function<void(sim::SimConfig*)> configure_body;
@@ -44,7 +54,19 @@ void add_emulator_options(CLI::App& app, EmulatorOptions& o);
 /// scale, drawn from the seed). One cached body state serves the three chips asking for the same instant.
 class BodyMotion {
  public:
+  /// One magnetic-disturbance episode of one IMU.
+  struct MagEpisode {
+    std::size_t imu = 0;
+    double t0_s = 0.0;
+    double t1_s = 0.0;
+    Eigen::Vector3d field_G_ut = Eigen::Vector3d::Zero();
+  };
+  static constexpr std::size_t kMaxMagEpisodes = 64;
+
   BodyMotion(const sim::SimConfig& config, bool sensor_errors);
+  /// Draws the episodes of options (its own stream of the seed; nothing else's draws change).
+  void set_mag_disturbances(const EmulatorOptions& options);
+  [[nodiscard]] const std::vector<MagEpisode>& mag_episodes() const noexcept { return episodes_; }
   BodyMotion(const BodyMotion&) = delete;
   BodyMotion& operator=(const BodyMotion&) = delete;
 
@@ -68,6 +90,7 @@ class BodyMotion {
   sim::SimConfig config_;
   sim::LowerBodyModel model_;
   std::array<Imu, 3> imus_{};
+  std::vector<MagEpisode> episodes_;
   mutable std::uint64_t cached_t_us_ = UINT64_MAX;
   mutable sim::BodyState cached_{};
 };
