@@ -398,7 +398,7 @@ int main(int argc, char** argv) {
   const double wall = std::chrono::duration<double>(Clock::now() - t0).count();
 
   std::printf("\n%-6s %-7s %4s %8s %8s %8s %8s %9s %8s %8s %12s\n", "motion", "fusion", "n", "median", "p90", "max",
-              "perp-med", "verified", "not ok", "other", "wrong-ok");
+              "perp-med", "verified", "refused", "other", "wrong-ok");
   std::printf("%-6s %-7s %4s %8s %8s %8s %8s %9s %8s %8s %12s\n", "", "", "", "mm", "mm", "mm", "mm", "", "", "",
               "(>1 cm)");
   for (const std::string& m : split(motions)) {
