@@ -12,6 +12,8 @@
 # Without a recording a simulated suit is recorded first (the truth is then known and the error printed); a
 # directory is an x-io lower-body export, imported with `legcal import-xio`. Prints one line per run:
 #   LEGCAL-PLUGIN kind=K run=clean|faults outcome=O frames_per_s=F lost=N bad_crc=N ...
+# followed by the hub's own counters (legcal-hub-linux: hub: ... / link: ...), so each lost sample can be placed:
+# lost = lost_overrun (hub main loop late) + lost_link (link sequence gaps) + lost_unsent (hub link full).
 set -euo pipefail
 legcal="$1"
 legcald="$2"
@@ -182,8 +184,9 @@ except (OSError, ValueError, LookupError, TypeError):
     s0 = 0
 o = j["outcome"]
 wall = float(t1) - float(t0)
-link = " ".join("%s=%s" % (k, s["link_stats"][k]) for k in ("packets_rx", "bad_crc", "lost_packets", "duplicates", "late"))
-ing = " samples=%s lost=%s interpolated=%s" % tuple(s["ingest"][k] for k in ("samples", "lost", "interpolated"))
+link = " ".join("%s=%s" % (k, s["link_stats"][k]) for k in ("packets_rx", "bad_crc", "lost_packets", "duplicates", "late", "kernel_drops") if k in s["link_stats"])
+ing = " samples=%s lost=%s lost_overrun=%s lost_link=%s lost_unsent=%s interpolated=%s" % tuple(
+    s["ingest"].get(k, "?") for k in ("samples", "lost", "lost_overrun", "lost_link", "lost_unsent", "interpolated"))
 print("LEGCAL-PLUGIN kind=%s run=%s outcome=%s rc=%s wall_s=%.1f samples_per_s=%.0f %s%s restarts=%s" % (
     kind, name, o["outcome"], rc, wall, (s["ingest"]["samples"] - s0) / wall, link, ing, o.get("window_restarts", 0)))
 print(o["outcome"])
@@ -199,7 +202,11 @@ PY
 )" || fail "$name: cannot read the answers"
   { read -r line; read -r outcome; read -r acked; read -r message || true; } <<<"$summary"  # $() ate an empty message
   echo "$line"
-  grep '^legcal-hub-linux: faults:' "$dir/hub-$name.log" || true
+  # The device's side of the same run (printed by the hub on exit): its overruns (instants its main loop came too
+  # late for, which the host counts as lost_overrun), the SampleFrames its link could not take (frames_not_sent,
+  # the host's lost_unsent) and its link's drops, next to the host's lost_link (sequence gaps on the wire, in the
+  # kernel or in a host queue).
+  grep -E '^legcal-hub-linux: (hub|link|faults):' "$dir/hub-$name.log" || true
   if [ "$outcome" = verified ]; then
     [ "$rc" -eq 0 ] || fail "$name: verified but exit $rc"
     [ "$acked" = True ] || fail "$name: verified without an Ack"

@@ -226,6 +226,7 @@ LinkStats CanLink::stats() const {
   s.lost_packets = c.lost_packets;
   s.duplicates = c.duplicate_packets + c.duplicate_segments;
   s.late = c.late_packets;
+  s.kernel_drops = transport_->kernel_drops();
   return s;
 }
 

@@ -2,6 +2,7 @@
 // machine's kernel has no vcan. The frame handling above it (CanLink) is the one the local transport tests run.
 #include "legcal/link/socketcan.hpp"
 
+#include <array>
 #include <cerrno>
 #include <cstring>
 
@@ -11,6 +12,7 @@
 #include <poll.h>
 #include <sys/ioctl.h>
 #include <sys/socket.h>
+#include <sys/uio.h>
 #include <unistd.h>
 
 #include "legcal/link/links.hpp"
@@ -38,6 +40,10 @@ Expected<Fd, LinkFailure> open_can_socket(const std::string& ifname, bool fd_fra
   if (::setsockopt(s.get(), SOL_CAN_RAW, CAN_RAW_FILTER, &filter, sizeof(filter)) != 0) {
     return fail(LinkError::kOpenFailed, std::string("CAN_RAW_FILTER: ") + std::strerror(errno));
   }
+  // The kernel's count of frames dropped because this socket's receive queue was full (a reader that fell behind),
+  // handed to recvmsg as a control message: without it such losses only show as link sequence gaps.
+  const int ovfl = 1;
+  (void)::setsockopt(s.get(), SOL_SOCKET, SO_RXQ_OVFL, &ovfl, sizeof(ovfl));
   const unsigned index = ::if_nametoindex(ifname.c_str());
   if (index == 0) {
     return fail(LinkError::kOpenFailed, "no CAN interface '" + ifname + "'");
@@ -80,7 +86,8 @@ Expected<void, LinkFailure> can_socket_write(const Fd& s, const proto::CanFrame&
   return fail(LinkError::kIo, "CAN tx queue full");
 }
 
-Expected<bool, LinkFailure> can_socket_read(const Fd& s, proto::CanFrame* f, int timeout_ms) {
+Expected<bool, LinkFailure> can_socket_read(const Fd& s, proto::CanFrame* f, int timeout_ms,
+                                            std::uint32_t* kernel_dropped) {
   for (;;) {
     pollfd p{s.get(), POLLIN, 0};
     const int r = ::poll(&p, 1, timeout_ms);
@@ -94,7 +101,21 @@ Expected<bool, LinkFailure> can_socket_read(const Fd& s, proto::CanFrame* f, int
       return false;
     }
     canfd_frame cf{};
-    const ssize_t n = ::read(s.get(), &cf, sizeof(cf));
+    iovec iov{&cf, sizeof(cf)};
+    alignas(cmsghdr) std::array<char, CMSG_SPACE(sizeof(std::uint32_t))> control{};
+    msghdr msg{};
+    msg.msg_iov = &iov;
+    msg.msg_iovlen = 1;
+    msg.msg_control = control.data();
+    msg.msg_controllen = control.size();
+    const ssize_t n = ::recvmsg(s.get(), &msg, 0);
+    if (n >= 0 && kernel_dropped != nullptr) {
+      for (cmsghdr* c = CMSG_FIRSTHDR(&msg); c != nullptr; c = CMSG_NXTHDR(&msg, c)) {
+        if (c->cmsg_level == SOL_SOCKET && c->cmsg_type == SO_RXQ_OVFL) {
+          std::memcpy(kernel_dropped, CMSG_DATA(c), sizeof(*kernel_dropped));
+        }
+      }
+    }
     if (n < 0 && (errno == ENETDOWN || errno == ENODEV || errno == ENXIO)) {
       return fail(LinkError::kDisconnected, std::string("CAN read: ") + std::strerror(errno));
     }
@@ -133,8 +154,9 @@ class SocketCanTransport final : public FrameTransport {
   bool is_open() const noexcept override { return sock_.valid(); }
   Expected<void, LinkFailure> write(const proto::CanFrame& f) override { return can_socket_write(sock_, f); }
   Expected<bool, LinkFailure> read(proto::CanFrame* f, int timeout_ms) override {
-    return can_socket_read(sock_, f, timeout_ms);
+    return can_socket_read(sock_, f, timeout_ms, &kernel_dropped_);
   }
+  std::uint64_t kernel_drops() const noexcept override { return kernel_dropped_; }
   std::string describe() const override { return "socketcan:" + ifname_; }
 
  private:
@@ -142,6 +164,7 @@ class SocketCanTransport final : public FrameTransport {
   std::uint8_t node_;
   bool fd_;
   Fd sock_;
+  std::uint32_t kernel_dropped_ = 0;
 };
 
 }  // namespace

@@ -9,7 +9,11 @@
 #include <limits>
 #include <sstream>
 
+#include <sched.h>
+#include <sys/resource.h>
 #include <sys/stat.h>
+#include <sys/syscall.h>
+#include <unistd.h>
 
 #include "legcal/io/file.hpp"
 
@@ -121,6 +125,13 @@ class PipelineSolver final : public Solver {
   explicit PipelineSolver(const host::PipelineOptions<double>& o) : options_(o) {}
   void submit(io::Recording rec) override {
     future_ = std::async(std::launch::async, [opt = options_, r = std::move(rec)]() {
+      // The solve is batch work: on a host with one free core (a small gateway, the HIL guest's one CPU) it must
+      // not starve the connection threads reading the hubs (whose kernel queues overflow within a fraction of a
+      // second: hidraw keeps 64 reports, hidapi's libusb backend 30) or a hub process on the same machine. This
+      // thread only: SCHED_BATCH and nice 10, so the ingest threads win the CPU whenever they wake.
+      sched_param sp{};
+      (void)::sched_setscheduler(0, SCHED_BATCH, &sp);
+      (void)::setpriority(PRIO_PROCESS, static_cast<id_t>(::syscall(SYS_gettid)), 10);
       SolveOutput out;
       // A thread boundary: an exception escaping here would terminate the daemon, so it becomes a value.
       try {
@@ -278,7 +289,8 @@ Session::Session(std::uint64_t serial, SessionConfig config, std::unique_ptr<Sol
       config_(std::move(config)),
       solver_(std::move(solver)),
       store_(store),
-      meter_(config_.excitation_target) {
+      meter_(config_.excitation_target),
+      drift_(config_.drift_watch) {
   std::string warning;
   if (store_ != nullptr) {
     doc_ = store_->load(serial_, &warning);
@@ -336,6 +348,8 @@ void Session::attach(link::Link* link, const proto::DeviceInfo& info, std::uint6
   queue_.push_back(Purpose::kStartStream);
   sample_seq_.reset();
   have_last_sample_ = false;
+  lost_packets_seen_ = link != nullptr ? link->stats().lost_packets : 0;
+  drift_.rearm();  // the suit may have been refitted while unplugged: the warm-up again
   clock_.reset();
   next_time_sync_us_ = now_us;
   start_stream_retry_us_ = 0;
@@ -629,6 +643,7 @@ void Session::complete_locked(Answer a, const proto::Ack* ack, const proto::Nack
       } else if (a == Answer::kAck && received_record_bytes_ == pushing_bytes_) {
         device_record_ = *pushing_;
         doc_["current"] = record_to_json(*device_record_);
+        drift_.arm(*device_record_, info_ && info_->sample_rate_hz > 0 ? info_->sample_rate_hz : 100.0);
         finish_locked(OpState::kDone, "verified", "", now_us);
       } else if (a == Answer::kAck && received_record_bytes_.empty() && o.attempts <= config_.command_retries) {
         // The Ack came but the LeverArms record before it did not (lost or damaged on the wire): that is no
@@ -674,9 +689,12 @@ void Session::on_sample_locked(const proto::SampleFrame& s, std::uint64_t now_us
   const double rate_hz = info_ && info_->sample_rate_hz > 0 ? info_->sample_rate_hz : 100.0;
   const double period_us = 1e6 / rate_hz;
   bool time_jump = false;
+  std::uint32_t missing_seq = 0;
   if (have_last_sample_) {
     const std::uint32_t dseq = s.sample_seq - last_seq_;
+    missing_seq = dseq - 1U;
     lost_samples_ += dseq - 1U;
+    attribute_gap_locked(dseq - 1U, s.hub_flags);
     const double dt = static_cast<double>(s.timestamp_us) - static_cast<double>(last_ts_us_);
     const double expected = static_cast<double>(dseq) * period_us;
     // The sample clock must advance by one period per sequence step; otherwise the hub's clock jumped (reset,
@@ -689,6 +707,9 @@ void Session::on_sample_locked(const proto::SampleFrame& s, std::uint64_t now_us
   have_last_sample_ = true;
   last_seq_ = s.sample_seq;
   last_ts_us_ = s.timestamp_us;
+  if (op_state_ != OpState::kCollecting) {
+    drift_sample_locked(s, time_jump ? 1U : missing_seq, now_us);
+  }
   if (op_state_ != OpState::kCollecting || !info_) {
     return;
   }
@@ -732,7 +753,8 @@ void Session::on_sample_locked(const proto::SampleFrame& s, std::uint64_t now_us
   }
   const auto missing = static_cast<std::uint32_t>(steps - 1);
   if (missing > config_.max_interpolated_gap) {
-    restart_window_locked(std::to_string(missing) + " samples missing");
+    restart_window_locked(std::to_string(missing) + " samples missing" +
+                          (last_gap_cause_.empty() ? std::string() : " (" + last_gap_cause_ + ")"));
     window_start_ts_us_ = s.timestamp_us;
     append_row_locked(0.0, row);
     return;
@@ -784,6 +806,48 @@ void Session::on_sample_locked(const proto::SampleFrame& s, std::uint64_t now_us
   } else if (elapsed >= std::max(config_.max_window_s, op_window_s_)) {
     begin_solve_locked(now_us, "max_window");
   }
+}
+
+void Session::attribute_gap_locked(std::uint32_t missing, std::uint8_t hub_flags) {
+  // The link's sequence gaps since the previous sample (read at every sample, so a loss long ago is not blamed).
+  const std::uint64_t link_lost = link_ != nullptr ? link_->stats().lost_packets : lost_packets_seen_;
+  const std::uint64_t on_link = std::min<std::uint64_t>(missing, link_lost - std::min(link_lost, lost_packets_seen_));
+  lost_packets_seen_ = link_lost;
+  if (missing == 0) {
+    return;
+  }
+  if ((hub_flags & proto::kHubSampleOverrun) != 0) {
+    lost_overrun_ += missing;
+    last_gap_cause_ = "hub overrun";
+  } else if (on_link > 0) {
+    lost_link_ += on_link;
+    lost_unsent_ += missing - on_link;
+    last_gap_cause_ = on_link == missing ? "lost on the link" : "lost on the link and not sent by the hub";
+  } else {
+    lost_unsent_ += missing;
+    last_gap_cause_ = "not sent by the hub";
+  }
+}
+
+void Session::drift_sample_locked(const proto::SampleFrame& s, std::uint32_t missing, std::uint64_t now_us) {
+  (void)now_us;
+  const auto report = drift_.on_sample(s, missing, static_cast<double>(link::unix_now_us()) * 1e-6);
+  if (!report) {
+    return;
+  }
+  last_log_ = "drift watch: IMU " + (*report)["imu"].get<std::string>() + " moved " +
+              std::to_string(static_cast<int>(std::lround((*report)["distance_mm"].get<double>()))) +
+              " mm on its segment (policy " + to_string(drift_.policy()) + ")";
+  doc_["drift_reports"].push_back(*report);
+  while (doc_["drift_reports"].size() > config_.history_limit) {
+    doc_["drift_reports"].erase(doc_["drift_reports"].begin());
+  }
+  save_locked();
+  if (drift_.policy() == DriftPolicy::kRecalibrate && op_state_ != OpState::kSolving &&
+      op_state_ != OpState::kPushing && op_state_ != OpState::kVerifying) {
+    start_calibration_locked(0.0, config_.auto_push);
+  }
+  changed_locked();
 }
 
 void Session::append_row_locked(double t_s, const std::array<io::ImuRow, io::kImuCount>& row) {
@@ -949,6 +1013,11 @@ void Session::save_locked() {
 
 std::uint64_t Session::start_calibration(double window_s, bool push) {
   const std::lock_guard<std::mutex> lock(mu_);
+  start_calibration_locked(window_s, push);
+  return op_id_;
+}
+
+void Session::start_calibration_locked(double window_s, bool push) {
   op_id_ = next_op_id_++;
   op_kind_ = "calibration";
   op_push_ = push;
@@ -965,8 +1034,8 @@ std::uint64_t Session::start_calibration(double window_s, bool push) {
     op_state_ = OpState::kCollecting;
     restart_window_locked("");
   }
+  drift_.disarm();  // the lever arms are being replaced: watched again once the new ones are verified
   changed_locked();
-  return op_id_;
 }
 
 bool Session::solve_now(std::string* why) {
@@ -1100,6 +1169,9 @@ ordered_json Session::status() const {
   }
   j["ingest"] = {{"samples", samples_},
                  {"lost", lost_samples_},
+                 {"lost_overrun", lost_overrun_},
+                 {"lost_link", lost_link_},
+                 {"lost_unsent", lost_unsent_},
                  {"interpolated", interpolated_samples_},
                  {"time_jumps", time_jumps_},
                  {"late", late_samples_},
@@ -1116,13 +1188,15 @@ ordered_json Session::status() const {
                      {"bad_crc", link_stats_.bad_crc},
                      {"lost_packets", link_stats_.lost_packets},
                      {"duplicates", link_stats_.duplicates},
-                     {"late", link_stats_.late}};
+                     {"late", link_stats_.late},
+                     {"kernel_drops", link_stats_.kernel_drops}};
   j["time_sync"] = {{"valid", clock_.valid()},         {"offset_us", clock_.offset_us()},
                     {"drift_ppm", clock_.drift_ppm()}, {"min_rtt_us", clock_.min_rtt_us()},
                     {"samples", clock_.samples()},     {"jumps", clock_.jumps()}};
   j["operation"] = progress_locked();
   j["current"] = device_record_ ? record_to_json(*device_record_) : ordered_json(nullptr);
   j["last_log"] = last_log_;
+  j["drift"] = drift_.to_json();
   return j;
 }
 

@@ -86,6 +86,7 @@ struct LinkStats {
   std::uint64_t lost_packets = 0;  ///< link sequence gaps (packets lost on the wire or in a host queue)
   std::uint64_t duplicates = 0;
   std::uint64_t late = 0;
+  std::uint64_t kernel_drops = 0;  ///< frames the kernel dropped, its receive queue full (SocketCAN; 0 elsewhere)
 };
 
 /// Monotonic host time in microseconds (steady_clock), the clock of Packet::rx_us.

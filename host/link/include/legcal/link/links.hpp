@@ -35,6 +35,8 @@ class FrameTransport {
   [[nodiscard]] virtual Expected<void, LinkFailure> write(const proto::CanFrame& f) = 0;
   /// One frame into *f: true, or false on timeout.
   [[nodiscard]] virtual Expected<bool, LinkFailure> read(proto::CanFrame* f, int timeout_ms) = 0;
+  /// Frames the kernel dropped before this transport could read them (SocketCAN's receive queue); 0 where unknown.
+  [[nodiscard]] virtual std::uint64_t kernel_drops() const noexcept { return 0; }
   [[nodiscard]] virtual std::string describe() const = 0;
 };
 

@@ -13,6 +13,9 @@ namespace legcal::link {
 [[nodiscard]] Expected<Fd, LinkFailure> open_can_socket(const std::string& ifname, bool fd_frames,
                                                         std::uint8_t node_id);
 [[nodiscard]] Expected<void, LinkFailure> can_socket_write(const Fd& s, const proto::CanFrame& f);
-[[nodiscard]] Expected<bool, LinkFailure> can_socket_read(const Fd& s, proto::CanFrame* f, int timeout_ms);
+/// kernel_dropped (optional): the socket's count of frames the kernel dropped because its receive queue was full
+/// (SO_RXQ_OVFL, cumulative), updated from each frame read.
+[[nodiscard]] Expected<bool, LinkFailure> can_socket_read(const Fd& s, proto::CanFrame* f, int timeout_ms,
+                                                          std::uint32_t* kernel_dropped = nullptr);
 
 }  // namespace legcal::link

@@ -29,6 +29,7 @@
 #include "legcal/proto/frame.hpp"
 #include "legcal/proto/messages.hpp"
 #include "legcal/session/clock_sync.hpp"
+#include "legcal/session/drift_monitor.hpp"
 #include "legcal/session/excitation.hpp"
 
 namespace legcal::session {
@@ -44,6 +45,8 @@ struct SessionConfig {
   std::uint32_t time_sync_interval_ms = 1000;
   std::uint32_t max_interpolated_gap = 5;  ///< lost samples filled by interpolation; a longer gap restarts the window
   std::size_t history_limit = 50;          ///< history entries kept per device
+  /// After a verified calibration: watch the stream for a strap slip and notify, also recalibrate, or not watch.
+  DriftPolicy drift_watch = DriftPolicy::kNotify;
   host::PipelineOptions<double> pipeline{};
 };
 
@@ -158,6 +161,11 @@ class Session {
   bool retry_when_busy_locked(const Outstanding& o, Answer a, const proto::Nack* nack, std::uint64_t now_us);
   void on_sample_locked(const proto::SampleFrame& s, std::uint64_t now_us);
   void restart_window_locked(const std::string& why);
+  /// Counts a sample_seq gap of `missing` samples (0: none) by cause; hub_flags of the frame after it.
+  void attribute_gap_locked(std::uint32_t missing, std::uint8_t hub_flags);
+  /// The drift watch's share of a sample (outside calibration windows) and the policy's action on a report.
+  void drift_sample_locked(const proto::SampleFrame& s, std::uint32_t missing, std::uint64_t now_us);
+  void start_calibration_locked(double window_s, bool push);
   void append_row_locked(double t_s, const std::array<io::ImuRow, io::kImuCount>& row);
   void begin_solve_locked(std::uint64_t now_us, const char* trigger);
   void on_solved_locked(SolveOutput out, std::uint64_t now_us);
@@ -202,6 +210,14 @@ class Session {
   std::uint64_t last_ts_us_ = 0;
   std::uint64_t samples_ = 0;
   std::uint64_t lost_samples_ = 0;
+  // Where each sample_seq gap came from: the hub skipped the instants (the frame after the gap says overrun), the
+  // link lost packets meanwhile (its sequence gaps: wire, kernel or host queue), or neither: the hub had the
+  // sample but its link had no room for it (the hub's frames_not_sent).
+  std::uint64_t lost_overrun_ = 0;
+  std::uint64_t lost_link_ = 0;
+  std::uint64_t lost_unsent_ = 0;
+  std::uint64_t lost_packets_seen_ = 0;  ///< the link's lost_packets at the previous sample
+  std::string last_gap_cause_;
   std::uint64_t interpolated_samples_ = 0;
   std::uint64_t time_jumps_ = 0;
   std::uint64_t late_samples_ = 0;
@@ -226,6 +242,7 @@ class Session {
   std::uint64_t window_start_ts_us_ = 0;
   std::array<io::ImuRow, io::kImuCount> last_row_{};
   ExcitationMeter meter_;
+  DriftMonitor drift_;
   ExcitationReport excitation_;
   std::uint64_t meter_next_ts_us_ = 0;
   std::optional<SolveOutput> solved_;
