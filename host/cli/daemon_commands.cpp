@@ -309,14 +309,32 @@ void add_daemon_commands(CLI::App& app) {
         std::printf("device %s: %s%s\n", s.value("serial", "?").c_str(),
                     s.value("connected", false) ? "connected via " : "not connected",
                     s.value("connected", false) ? s.value("link", "").c_str() : "");
-        std::printf("  samples %llu, lost %llu, interpolated %llu, time jumps %llu, late %llu\n",
-                    in.value("samples", 0ULL), in.value("lost", 0ULL), in.value("interpolated", 0ULL),
-                    in.value("time_jumps", 0ULL), in.value("late", 0ULL));
+        std::printf(
+            "  samples %llu, lost %llu (hub overrun %llu, link %llu, not sent %llu), interpolated %llu, "
+            "time jumps %llu, late %llu\n",
+            in.value("samples", 0ULL), in.value("lost", 0ULL), in.value("lost_overrun", 0ULL),
+            in.value("lost_link", 0ULL), in.value("lost_unsent", 0ULL), in.value("interpolated", 0ULL),
+            in.value("time_jumps", 0ULL), in.value("late", 0ULL));
         std::printf("  time sync: %s, offset %.0f us, drift %.1f ppm, best round trip %llu us\n",
                     ts.value("valid", false) ? "valid" : "none", ts.value("offset_us", 0.0), ts.value("drift_ppm", 0.0),
                     ts.value("min_rtt_us", 0ULL));
         std::printf("  operation %llu (%s): %s, %.1f / %.1f s\n", op.value("op", 0ULL), op.value("kind", "").c_str(),
                     op.value("state", "?").c_str(), op.value("elapsed_s", 0.0), op.value("window_s", 0.0));
+        if (s.contains("drift") && s["drift"].is_object()) {
+          const auto& d = s["drift"];
+          std::printf("  drift watch (%s): %s, %.0f s watched", d.value("policy", "?").c_str(),
+                      d.value("state", "?").c_str(), d.value("watched_s", 0.0));
+          for (const char* imu : {"A", "B", "C"}) {
+            if (d["imu"].contains(imu)) {
+              std::printf(", %s %.1f mm", imu, d["imu"][imu].value("displacement_mm", 0.0));
+            }
+          }
+          if (d["report"].is_object()) {
+            std::printf("; IMU %s moved %.0f mm on its segment", d["report"].value("imu", "?").c_str(),
+                        d["report"].value("distance_mm", 0.0));
+          }
+          std::printf("\n");
+        }
         std::printf("  lever arms on the hub:\n");
         print_record(s["current"]);
       }

@@ -25,3 +25,6 @@ target_link_libraries(legcal_daemon_bench PRIVATE legcal_daemon_core legcal_fake
 add_executable(legcal_device_bench device_bench.cpp)
 target_link_libraries(legcal_device_bench PRIVATE legcal_daemon_client Eigen3::Eigen CLI11::CLI11 legcal_warnings)
 
+# legcal_drift_bench: the drift watch on simulated walking, offline (tools/run bench-drift).
+add_executable(legcal_drift_bench drift_bench.cpp)
+target_link_libraries(legcal_drift_bench PRIVATE legcal_host_calib legcal_sim CLI11::CLI11 legcal_warnings)

@@ -184,6 +184,14 @@ const std::map<std::string, Setter>& setters() {
       {"time_sync_interval_ms", session_uint(&session::SessionConfig::time_sync_interval_ms, 100, 600000)},
       {"max_interpolated_gap", session_uint(&session::SessionConfig::max_interpolated_gap, 0, 100)},
       {"history_limit", session_uint(&session::SessionConfig::history_limit, 1, 10000)},
+      {"drift_watch",
+       [](const std::string& v, DaemonConfig& c, std::string* why) {
+         if (!session::parse_drift_policy(v, &c.session.drift_watch)) {
+           *why = "expected notify, recalibrate or off, got '" + v + "'";
+           return false;
+         }
+         return true;
+       }},
   };
   return m;
 }
@@ -306,6 +314,7 @@ std::string config_to_text(const DaemonConfig& c) {
   o << "time_sync_interval_ms = " << s.time_sync_interval_ms << "\n";
   o << "max_interpolated_gap = " << s.max_interpolated_gap << "\n";
   o << "history_limit = " << s.history_limit << "\n";
+  o << "drift_watch = " << session::to_string(s.drift_watch) << "\n";
   return o.str();
 }
 
