@@ -2,6 +2,7 @@
 // each behind the real driver on the SPI path, the real application (firmware::app::Hub), the real HID or CAN link
 // code, and the A/B NV store on RAM or a file; the host side is a local SOCK_SEQPACKET socket that legcald discovers in
 // its sim directory. See firmware/boards/common/include/legcal/firmware/boards/host_board.hpp for the main loop.
+#include <csignal>
 #include <cstdio>
 #include <exception>
 #include <string>
@@ -13,6 +14,11 @@
 #include "legcal/sim/body_options.hpp"
 
 namespace {
+
+volatile std::sig_atomic_t g_slip_signal = 0;
+extern "C" void on_slip_signal(int) {
+  g_slip_signal = 1;
+}
 
 constexpr const char* kName = "legcal-hub-sim";
 constexpr std::uint16_t kHwVersion = 0x0001;  // 0.1: the simulated board
@@ -56,7 +62,18 @@ int run(const legcal::firmware::boards::HubOptions& hub, const legcal::firmware:
   }
 
   HubRunner::Hooks hooks;
-  hooks.on_time = [&imus](std::uint64_t t_us) { imus.on_time(t_us); };
+  if (!emu.slip_on_signal.empty()) {
+    (void)std::signal(SIGUSR1, on_slip_signal);
+  }
+  hooks.on_time = [&imus](std::uint64_t t_us) {
+    imus.on_time(t_us);
+    if (g_slip_signal != 0) {
+      g_slip_signal = 0;
+      if (imus.slip_now(t_us)) {
+        std::fprintf(stderr, "%s: strap slip (SIGUSR1) at hub time %.3f s\n", kName, static_cast<double>(t_us) * 1e-6);
+      }
+    }
+  };
   hooks.print_stats = [&imus]() { imus.print_stats(kName); };
   HubRunner runner(clock, imus.imus(), *port, nv->storage(), board, hooks);
   RunSettings rs;

@@ -58,6 +58,8 @@ void add_emulator_options(CLI::App& app, EmulatorOptions& o) {
   app.add_option("--mag-disturbance-ut", o.mag_disturbance_ut, "Disturbing field in uT (earth: about 45 uT)")
       ->check(CLI::NonNegativeNumber)
       ->capture_default_str();
+  app.add_option("--slip-on-signal", o.slip_on_signal,
+                 "IMU:DURATION:MM[:DEG]: a strap slip (as --slip) that starts at the hub time SIGUSR1 arrives");
   app.add_option("--mag-disturbance-span", o.mag_disturbance_span_s,
                  "Episodes start uniformly within the first this many seconds of hub time minus their length "
                  "(default: the daemon's default window)")
@@ -84,6 +86,12 @@ BodyMotion::BodyMotion(const sim::SimConfig& config, bool sensor_errors) : confi
       m.gyr_scale(k) = 1.0 + n.gyr_scale_err * normal(rng);
     }
   }
+}
+
+void BodyMotion::add_slip(const sim::StrapSlip& slip) {
+  config_.artefacts.slips.push_back(slip);
+  model_ = sim::LowerBodyModel(config_);
+  cached_t_us_ = UINT64_MAX;
 }
 
 void BodyMotion::set_mag_disturbances(const EmulatorOptions& options) {
@@ -173,6 +181,29 @@ EmulatedImus::EmulatedImus(const EmulatorOptions& options, hal::Clock& clock, do
   if (!options.nak_imu.empty()) {
     nak_imu_ = options.nak_imu[0] - 'A';
   }
+}
+
+bool EmulatedImus::slip_now(std::uint64_t t_us) {
+  if (options_.slip_on_signal.empty() || slipped_on_signal_) {
+    return false;
+  }
+  char imu = 0;
+  double dur = 0.0;
+  double mm = 0.0;
+  double deg = 0.0;
+  const int n = std::sscanf(options_.slip_on_signal.c_str(), "%c:%lf:%lf:%lf", &imu, &dur, &mm, &deg);
+  if ((n != 3 && n != 4) || imu < 'A' || imu > 'C') {
+    return false;
+  }
+  sim::StrapSlip s;
+  s.imu = imu - 'A';
+  s.t0_s = static_cast<double>(t_us) * 1e-6;
+  s.duration_s = dur;
+  s.distance_m = mm * 1e-3;
+  s.rotation_deg = n == 4 ? deg : 0.0;
+  body_->add_slip(s);
+  slipped_on_signal_ = true;
+  return true;
 }
 
 std::array<firmware::sensing::Imu*, 3> EmulatedImus::imus() noexcept {

@@ -44,6 +44,9 @@ struct EmulatorOptions {
   double mag_disturbance_s = 5.0;
   double mag_disturbance_ut = 30.0;
   double mag_disturbance_span_s = 30.0;
+  /// "IMU:DURATION:MM[:DEG]": a strap slip that starts when the process gets SIGUSR1 (the hub time of that moment),
+  /// for tests that must slip after something the host did (the drift watch armed), whatever the machine's speed.
+  std::string slip_on_signal;
   /// Applied to the body model's configuration after the options above (the sim board's motion and artefact
   /// options, legcal/sim/body_options.hpp); may throw std::invalid_argument.
   std::function<void(sim::SimConfig*)> configure_body;
@@ -67,6 +70,8 @@ class BodyMotion {
   /// Draws the episodes of options (its own stream of the seed; nothing else's draws change).
   void set_mag_disturbances(const EmulatorOptions& options);
   [[nodiscard]] const std::vector<MagEpisode>& mag_episodes() const noexcept { return episodes_; }
+  /// Adds a slip to the body (the model is rebuilt with it; the motion before it is unchanged).
+  void add_slip(const sim::StrapSlip& slip);
   BodyMotion(const BodyMotion&) = delete;
   BodyMotion& operator=(const BodyMotion&) = delete;
 
@@ -107,6 +112,8 @@ class EmulatedImus {
   [[nodiscard]] std::array<firmware::sensing::Imu*, 3> imus() noexcept;
   /// Applies the fault schedule at hub time t_us (call after each tick).
   void on_time(std::uint64_t t_us) noexcept;
+  /// Starts the --slip-on-signal slip now (hub time t_us); false when there is none or it already started.
+  bool slip_now(std::uint64_t t_us);
   /// Writes the simulator's truth (legcal simulate --truth format). False with *error on failure.
   [[nodiscard]] bool write_truth(const std::string& path, std::string* error) const;
   [[nodiscard]] std::string describe() const;
@@ -125,6 +132,7 @@ class EmulatedImus {
   EmulatorOptions options_;
   std::unique_ptr<BodyMotion> body_;
   std::array<std::unique_ptr<Chip>, 3> chips_;
+  bool slipped_on_signal_ = false;
   int nak_imu_ = -1;
   bool nak_active_ = false;
   bool nak_done_ = false;
