@@ -15,7 +15,7 @@ endif()
 option(LEGCAL_HOST "Build host parts: CLI, tools, tests, benchmarks" ${_legcal_host_default})
 option(LEGCAL_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 option(LEGCAL_BENCH "Build benchmarks (Google Benchmark, Ceres comparison)" ON)
-option(LEGCAL_FUZZ "Build the libFuzzer targets of tests/fuzz (clang; the fuzz preset)" OFF)
+option(LEGCAL_FUZZ "Build the libFuzzer targets of tests/fuzz (clang with LEGCAL_SANITIZE; the debug preset)" OFF)
 
 find_program(LEGCAL_CCACHE ccache)
 if(LEGCAL_CCACHE)
@@ -37,9 +37,8 @@ if(LEGCAL_SANITIZE)
   endif()
 endif()
 
-# Coverage instrumentation everywhere, so libFuzzer sees inside host/io too; only the fuzz targets link its main.
-if(LEGCAL_FUZZ)
-  add_compile_options(-fsanitize=fuzzer-no-link)
+if(LEGCAL_FUZZ AND NOT (LEGCAL_SANITIZE AND CMAKE_CXX_COMPILER_ID MATCHES "Clang"))
+  message(FATAL_ERROR "LEGCAL_FUZZ needs clang and LEGCAL_SANITIZE (the debug preset)")
 endif()
 
 add_subdirectory(common)
@@ -56,3 +55,7 @@ endif()
 if(CMAKE_CROSSCOMPILING)
   add_subdirectory(tests/target)
 endif()
+
+# The dependency rules of docs/dependencies.md, over the whole link graph: a forbidden edge fails the configure.
+include(tools/cmake/LegcalDependencies.cmake)
+legcal_check_dependencies(ROOT ${PROJECT_SOURCE_DIR} PRODUCTS legcal legcald legcal-hub-linux legcal_hub_m4f)

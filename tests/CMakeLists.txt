@@ -2,32 +2,39 @@ find_package(GTest REQUIRED)
 include(GoogleTest)
 add_subdirectory(unit)
 add_subdirectory(firmware)
-add_subdirectory(fakehub)
 add_subdirectory(daemon)
 
-add_test(NAME cli.simulate_calibrate COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/simulate_calibrate.sh $<TARGET_FILE:legcal>)
-add_test(NAME cli.bad_input COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/bad_input.sh $<TARGET_FILE:legcal>)
-add_test(NAME cli.eval_quick COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/eval_quick.sh $<TARGET_FILE:legcal>)
+# The product CLI (legcal) on recordings the lab tool (legcal-lab) simulates; the lab tool's own commands.
+foreach(t IN ITEMS simulate_calibrate bad_input export_import replay_signals fuse_calibrate)
+  add_test(NAME cli.${t} COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/${t}.sh $<TARGET_FILE:legcal> $<TARGET_FILE:legcal-lab>)
+endforeach()
+add_test(NAME cli.eval_quick COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/eval_quick.sh $<TARGET_FILE:legcal-lab>)
 set_tests_properties(cli.eval_quick PROPERTIES TIMEOUT 600)
-add_test(NAME cli.real_recordings COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/real_recordings.sh $<TARGET_FILE:legcal>
+add_test(NAME cli.real_recordings COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/real_recordings.sh $<TARGET_FILE:legcal-lab>
          ${CMAKE_CURRENT_SOURCE_DIR}/data)
-add_test(NAME cli.export_import COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/export_import.sh $<TARGET_FILE:legcal>)
-add_test(NAME cli.replay_signals COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/replay_signals.sh $<TARGET_FILE:legcal>)
-add_test(NAME cli.fuse_calibrate COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/fuse_calibrate.sh $<TARGET_FILE:legcal>)
 
 # The Cortex-M4F test image (built by the cortex-m4f preset) under QEMU; skipped when that build is absent.
 add_test(NAME target.qemu_image COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/run_target_image.sh)
 set_tests_properties(target.qemu_image PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300)
+# The test image with the instruction-counting plugin of tools/qemu (twice: the count must repeat exactly), and the
+# hub firmware image: on-hub recalibration against the host's golden, and its instruction budget. Both skip (77)
+# when the image or qemu-system-arm is absent.
+add_test(NAME target.insncount COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/insncount.sh
+         $<TARGET_FILE:legcal_insncount>)
+set_tests_properties(target.insncount PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300)
+add_test(NAME target.hub_image COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/run_hub_image.sh $<TARGET_FILE:legcal_insncount>)
+set_tests_properties(target.hub_image PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 600)
 
-# libFuzzer targets: built by the fuzz preset (clang); the debug build runs each for a bounded time (10 s by
-# default, LEGCAL_FUZZ_SECONDS) when build/fuzz has them (LEGCAL_FUZZ_BUILD), else the tests report a skip.
+# libFuzzer targets: built in the debug tree (LEGCAL_FUZZ: clang with the sanitizers), each run for a bounded time
+# (5 s by default, LEGCAL_FUZZ_SECONDS); elsewhere (release, g++) the same tests report a skip.
 if(LEGCAL_FUZZ)
   add_subdirectory(fuzz)
 else()
   foreach(t IN ITEMS fuzz_hid_report fuzz_can_reassembly fuzz_recording_reader fuzz_csv_reader fuzz_local_transport
                  fuzz_control_request fuzz_daemon_config fuzz_hub_commands fuzz_hidraw_sysfs fuzz_xio_csv
                  fuzz_qmt_arrays)
-    add_test(NAME fuzz.${t} COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/run_fuzz.sh ${t})
+    add_test(NAME fuzz.${t} COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/run_fuzz.sh ${t} --bin
+                                    ${CMAKE_CURRENT_BINARY_DIR}/fuzz/${t})
     set_tests_properties(fuzz.${t} PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 180)
   endforeach()
 endif()
@@ -38,9 +45,13 @@ if(TARGET legcal_hal_linux)
 endif()
 
 # legcald end to end: the daemon, the firmware's sim board (legcal-hub-sim) on the local transport, and the CLI
-# (tests/cli/daemon.sh); the fake hub (tests/fakehub) only for the read-back mismatch the firmware cannot produce.
+# (tests/cli/daemon.sh); the fake hub (tools/fakehub) only for the read-back mismatch the firmware cannot produce.
 foreach(c IN ITEMS plugin unplug two_suits nack config)
   add_test(NAME cli.daemon_${c} COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/daemon.sh $<TARGET_FILE:legcald>
            $<TARGET_FILE:legcal> $<TARGET_FILE:legcal-hub-sim> $<TARGET_FILE:legcal_fake_hub> ${c})
   set_tests_properties(cli.daemon_${c} PROPERTIES TIMEOUT 300)
 endforeach()
+
+# The link-graph check (tools/cmake/LegcalDependencies.cmake) refuses each planted wrong edge in a scratch project.
+add_test(NAME cmake.dependency_check COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cmake/dependency_check.sh ${CMAKE_COMMAND}
+         ${PROJECT_SOURCE_DIR})

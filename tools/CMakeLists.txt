@@ -1,6 +1,8 @@
 add_subdirectory(datasets)
 add_subdirectory(sim)
 add_subdirectory(eval)
+add_subdirectory(fakehub)
+add_subdirectory(lab)
 if(LEGCAL_BENCH)
   add_subdirectory(bench)
 endif()

@@ -125,7 +125,7 @@ void add_calibrate_command(CLI::App& app) {
       "connected hub through legcald, with live progress, the result pushed to the hub and verified by read-back.\n"
       "Exit status: 0 ok; 1 bad input or daemon error (nothing written); 3 solved but not trustworthy (status in\n"
       "the JSON; not pushed); 4 (daemon mode) the push or its read-back failed.");
-  cmd->add_option("--input,-i", args->input, "CSV recording (see README, 'Recording format'); omit for daemon mode");
+  cmd->add_option("--input,-i", args->input, "CSV recording (docs/recording-format.md); omit for daemon mode");
   cmd->add_option("--method,-m", args->method, "seel | seel-corrected | relative | coupled | auto")
       ->check(CLI::IsMember({"seel", "seel-corrected", "relative", "coupled", "auto"}))
       ->capture_default_str();

@@ -10,7 +10,6 @@ namespace legcal::cli {
 void add_calibrate_command(CLI::App& app);
 void add_compare_command(CLI::App& app);
 void add_fuse_command(CLI::App& app);
-void add_bench_command(CLI::App& app);
 
 /// Recording files to and from CSV recordings (rec_commands.cpp).
 void add_export_command(CLI::App& app);

@@ -2,12 +2,13 @@
 # Bad input at the CLI's boundary: each spoiled recording gives exit 1, a message that says what is wrong (and,
 # for the CSV reader's cases, the line), and no result file. One good recording is spoiled in each way in turn.
 set -euo pipefail
-bin="$1"
+bin="$1"  # legcal
+lab="$2"  # legcal-lab (simulate, bench)
 dir="$(mktemp -d)"
 trap 'rm -rf "$dir"' EXIT
 fail() { echo "FAIL: $*" >&2; exit 1; }
 
-"$bin" simulate --type 0 --seed 5 --duration 20 --rate 100 --out "$dir/good.csv" --truth "$dir/truth.json" >/dev/null
+"$lab" simulate --type 0 --seed 5 --duration 20 --rate 100 --out "$dir/good.csv" --truth "$dir/truth.json" >/dev/null
 "$bin" calibrate --input "$dir/good.csv" --json "$dir/good.json" --quiet || fail "the unspoiled recording failed"
 
 # spoil NAME PYTHON: writes $dir/NAME.csv from good.csv; PYTHON edits `rows` (lists of strings, header first).

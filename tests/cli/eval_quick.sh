@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# `legcal eval --quick` through the real CLI: it finishes, writes the report, the raw results and the figures.
+# `legcal-lab eval --quick` through the real CLI: it finishes, writes the report, the raw results and the figures.
 set -euo pipefail
 bin="$1"
 dir="$(mktemp -d)"

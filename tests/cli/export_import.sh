@@ -2,12 +2,13 @@
 # End to end through the real CLI: a simulated CSV recording through `legcal import` into a recording file and
 # back out with `legcal export`; the exported CSV still calibrates; a crash-truncated recording still exports.
 set -euo pipefail
-bin="$1"
+bin="$1"  # legcal
+lab="$2"  # legcal-lab (simulate, bench)
 dir="$(mktemp -d)"
 trap 'rm -rf "$dir"' EXIT
 fail() { echo "FAIL: $*" >&2; exit 1; }
 
-"$bin" simulate --type 0 --seed 3 --duration 20 --rate 100 --out "$dir/in.csv" --truth "$dir/truth.json" >/dev/null
+"$lab" simulate --type 0 --seed 3 --duration 20 --rate 100 --out "$dir/in.csv" --truth "$dir/truth.json" >/dev/null
 "$bin" import "$dir/in.csv" --out "$dir/rec.bin" >"$dir/import.txt" || fail "import exited $?"
 grep -q 'imported 2000 samples' "$dir/import.txt" || fail "import summary: $(cat "$dir/import.txt")"
 rc=0

@@ -2,13 +2,14 @@
 # End to end through the real CLI: a recording without orientations is fused (legcal fuse), then calibrated with
 # an orientation-based method; calibrate also fuses by itself; single-IMU files, 6D without mag, clear errors.
 set -euo pipefail
-bin="$1"
+bin="$1"  # legcal
+lab="$2"  # legcal-lab (simulate, bench)
 dir="$(mktemp -d)"
 trap 'rm -rf "$dir"' EXIT
 fail() { echo "FAIL: $*" >&2; exit 1; }
 header_of() { awk '!/^#/ {print; exit}' "$1"; }
 
-"$bin" simulate --type 0 --seed 3 --duration 20 --rate 100 --no-orientation --out "$dir/noq.csv" \
+"$lab" simulate --type 0 --seed 3 --duration 20 --rate 100 --no-orientation --out "$dir/noq.csv" \
   --truth "$dir/truth.json" >/dev/null
 header_of "$dir/noq.csv" | grep -q 'A_mag_x' || fail "simulate wrote no magnetometer"
 ! header_of "$dir/noq.csv" | grep -q 'A_quat_w' || fail "simulate wrote orientations"
@@ -26,7 +27,12 @@ rc=0
 "$bin" calibrate --input "$dir/fused.csv" --method relative --json "$dir/r1.json" >/dev/null || rc=$?
 [ "$rc" -eq 0 ] || [ "$rc" -eq 3 ] || fail "calibrate on the fused file exited $rc"
 grep -q '"orientation_source": "recording"' "$dir/r1.json" || fail "r1 orientation source"
-"$bin" compare "$dir/r1.json" "$dir/truth.json" | grep -q 'RMSE' || fail "compare printed no RMSE"
+# Against the truth: the relative method on the hub filter's 9D orientations of this window gives 90.5 mm RMSE
+# (the fusion during motion is the weak link, docs/evaluation.md); the bound is a fifth above it.
+"$bin" compare "$dir/r1.json" "$dir/truth.json" >"$dir/compare.txt" || fail "compare exited $?"
+rmse=$(sed -n 's/^RMSE over the 4 vectors: \([0-9.]*\) mm.*/\1/p' "$dir/compare.txt")
+python3 -c "import sys; sys.exit(0 if 0 < float('${rmse:-nan}') < 110 else 1)" ||
+  fail "RMSE against the truth ${rmse:-missing} mm (bound 110 mm): $(cat "$dir/compare.txt")"
 
 # calibrate fuses by itself when the recording has no orientations but has mag.
 rc=0
@@ -52,7 +58,7 @@ grep -q 'magnetometer' "$dir/err.txt" || fail "no magnetometer message: $(cat "$
 
 # The BROAD benchmark names a missing data folder clearly.
 rc=0
-"$bin" bench fusion --broad "$dir/no-such-folder" 2>"$dir/err2.txt" || rc=$?
+"$lab" bench fusion --broad "$dir/no-such-folder" 2>"$dir/err2.txt" || rc=$?
 [ "$rc" -eq 1 ] || fail "bench on a missing folder exited $rc"
 grep -q 'does not exist' "$dir/err2.txt" || fail "unclear bench error: $(cat "$dir/err2.txt")"
 echo "cli fuse: all checks passed"

@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
-# The real-recording commands through the real CLI, without the shared data: `legcal eval --real` on an absent
+# The real-recording commands through the real CLI, without the shared data: `legcal-lab eval --real` on an absent
 # folder and on a folder whose recordings are incomplete reports and skips them (exit 0, the report says why);
-# `legcal import-qmt` names a file that is not a MAT file and exits 1 writing nothing.
+# `legcal-lab import-qmt` names a file that is not a MAT file and exits 1 writing nothing.
 set -euo pipefail
 bin="$1"
 data="$2"  # tests/data

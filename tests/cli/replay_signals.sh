@@ -3,12 +3,13 @@
 # comes: while the recording is read, around the fork, or once the hub runs. The hub is a stand-in that records
 # its pid and sleeps, so each run is only the CLI's process handling; no temporary window file may be left either.
 set -euo pipefail
-bin="$1"
+bin="$1"  # legcal
+lab="$2"  # legcal-lab (simulate, bench)
 dir="$(mktemp -d)"
 trap 'rm -rf "$dir"' EXIT
 fail() { echo "FAIL: $*" >&2; exit 1; }
 
-"$bin" simulate --type 0 --seed 5 --duration 2 --rate 100 --out "$dir/rec.csv" --truth "$dir/truth.json" >/dev/null
+"$lab" simulate --type 0 --seed 5 --duration 2 --rate 100 --out "$dir/rec.csv" --truth "$dir/truth.json" >/dev/null
 cat >"$dir/hub" <<'HUB'
 #!/bin/sh
 echo $$ >>"$LEGCAL_TEST_PIDS"

@@ -7,14 +7,14 @@
 #include <cstdio>
 #include <vector>
 
-#include "legcal/host/broad.hpp"
+#include "legcal/datasets/broad.hpp"
 
 int main(int argc, char** argv) {
   if (argc != 3) {
     std::fprintf(stderr, "usage: make_broad_excerpt BROAD/01_undisturbed_slow_rotation_A.mat OUT.bin\n");
     return 2;
   }
-  const auto t = legcal::host::read_broad_trial(argv[1]);
+  const auto t = legcal::datasets::read_broad_trial(argv[1]);
   if (!t) {
     std::fprintf(stderr, "%s\n", t.error().c_str());
     return 1;

@@ -1,15 +1,21 @@
 #!/usr/bin/env bash
 # ctest wrapper: runs one libFuzzer target for a bounded time on a scratch copy of its committed seed corpus, and
-# prints the executions reached. Skips (77) when the fuzz preset was not built (tools/run test builds it).
-# usage: run_fuzz.sh TARGET [SECONDS]
+# prints the executions reached. Skips (77) when the target is not built (the debug preset builds them).
+# usage: run_fuzz.sh TARGET [--bin PATH] [SECONDS]     PATH default: build/debug/tests/fuzz/TARGET
 set -u
 target="$1"
-seconds="${2:-${LEGCAL_FUZZ_SECONDS:-10}}"
+shift
 root="$(cd "$(dirname "$0")/../.." && pwd)"
-build="${LEGCAL_FUZZ_BUILD:-$root/build/fuzz}"
-bin="$build/tests/fuzz/$target"
+bin="$root/build/debug/tests/fuzz/$target"
+seconds="${LEGCAL_FUZZ_SECONDS:-5}"
+while [ $# -gt 0 ]; do
+  case "$1" in
+    --bin) bin="$2"; shift 2 ;;
+    *) seconds="$1"; shift ;;
+  esac
+done
 if [ ! -x "$bin" ]; then
-  echo "$bin not built: build the fuzz preset first (tools/run test does)"
+  echo "$bin not built: build the debug preset first (tools/run build debug)"
   exit 77
 fi
 seeds="$root/tests/fuzz/corpus/$target"

@@ -9,8 +9,8 @@
 #   KIND: can_fd (vcan0, CAN FD) | can_classic (the hub on can0, legcald on can1: two SJA1000s on one bus) |
 #         hidraw | libusb (a USB gadget on dummy_udc, hidapi's hidraw or libusb backend) | uhid | local (the sim
 #         transport, for a run on any machine)
-# Without a recording a simulated suit is recorded first (the truth is then known and the error printed); a
-# directory is an x-io lower-body export, imported with `legcal import-xio`. Prints one line per run:
+# Without a recording the hub replays tests/data/hub_window_34s_100hz.bin, a simulated suit; a directory is an x-io
+# lower-body export, imported with `legcal import-xio`. Prints one line per run:
 #   LEGCAL-PLUGIN kind=K run=clean|faults outcome=O frames_per_s=F lost=N bad_crc=N ...
 set -euo pipefail
 legcal="$1"
@@ -113,10 +113,10 @@ open(dst, "w").write("\n".join(head + [header] + data + again) + "\n")
 PY
   recording="$dir/xio.csv"
 elif [ -z "$recording" ]; then
-  recording="$dir/suit.csv"
-  "$legcal" simulate --type 0 --seed 5 --duration 20 --rate 100 --noise mems --out "$recording" \
-    --truth "$dir/truth.json" >/dev/null || fail "simulate exited $?"
-  truth=(--truth "$dir/truth.json")
+  # The simulated suit of tests/data (34 s of type-1 motion with consumer-MEMS errors, as the chips' register
+  # counts; the simulator's true lever arms in its header): the guest runs product binaries only, no simulator.
+  recording="$(cd "$(dirname "${BASH_SOURCE[0]}")/../data" && pwd)/hub_window_34s_100hz.bin"
+  cp "$recording" "$dir/hub.window"
 fi
 
 daemon_pid=0

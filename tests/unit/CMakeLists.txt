@@ -17,3 +17,5 @@ add_test(NAME nomalloc.solver_preprocess_calibrate COMMAND legcal_nomalloc_test)
 # Small committed fixtures (tests/data), found by absolute path whatever the working directory of the test run.
 target_compile_definitions(legcal_unit_tests PRIVATE LEGCAL_TEST_DATA_DIR="${PROJECT_SOURCE_DIR}/tests/data")
 legcal_no_debug_info(common_solver_test.cpp common_models_test.cpp)
+
+add_subdirectory(sim)

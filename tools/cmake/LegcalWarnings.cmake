@@ -24,16 +24,12 @@ endfunction()
 # the most compile time in the sanitized debug build (about 40 % of those TUs' time). Their memory is fixed-size
 # Eigen objects on the stack, with no heap and no pointer arithmetic of ours, so they keep UndefinedBehaviorSanitizer's
 # arithmetic checks and drop ASan's instrumentation and UBSan's pointer checks; every caller around them is still
-# instrumented. In the fuzz build they also go without libFuzzer's coverage instrumentation: no fuzz input steers a
-# solve, and the instrumentation tripled their compile time there.
+# instrumented. libFuzzer's coverage never reaches them (tests/fuzz instruments only the parsers' libraries).
 # legcal_heavy_instantiation(<source> ...) applies all this and legcal_no_debug_info.
 function(legcal_heavy_instantiation)
   set(opts "$<$<CONFIG:Debug>:-g0>")
   if(LEGCAL_SANITIZE)
     list(APPEND opts "$<$<CONFIG:Debug>:-fno-sanitize=address>" ${LEGCAL_NO_UBSAN_POINTER_CHECKS})
-  endif()
-  if(LEGCAL_FUZZ)
-    list(APPEND opts "-fno-sanitize=fuzzer-no-link")
   endif()
   set_source_files_properties(${ARGN} DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR} PROPERTIES COMPILE_OPTIONS "${opts}")
 endfunction()
@@ -43,4 +39,13 @@ endfunction()
 # -O0 compiles them markedly faster than the preset's -O1 and changes no test's outcome.
 function(legcal_glue_target target)
   target_compile_options(${target} PRIVATE "$<$<CONFIG:Debug>:-O0>")
+endfunction()
+
+# The same for single sources whose job is a command line (CLI11 option registration and parsing, a command's
+# body calling into libraries): CLI11 is header-only, and its inline code costs most of such a file's compile time
+# at -O1 with the sanitizers (a file holding one option and a parse: 10.5 s of CPU at -O1, 3.2 s at -O0).
+# legcal_glue_sources(<source> ...), in the directory that adds the sources.
+function(legcal_glue_sources)
+  set_source_files_properties(${ARGN} DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR}
+                              PROPERTIES COMPILE_OPTIONS "$<$<CONFIG:Debug>:-O0>")
 endfunction()

@@ -11,3 +11,4 @@ target_link_libraries(legcal_eval
   PUBLIC legcal_sim legcal_host_calib legcal_host_fusion nlohmann_json::nlohmann_json
   PRIVATE legcal_datasets CLI11::CLI11 Threads::Threads legcal_warnings)
 target_compile_definitions(legcal_eval PRIVATE LEGCAL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+legcal_glue_sources(src/eval_cli.cpp src/real_cli.cpp)  # the eval command

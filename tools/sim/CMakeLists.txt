@@ -20,10 +20,4 @@ target_include_directories(legcal_sim PUBLIC include PRIVATE src)
 target_link_libraries(legcal_sim
   PUBLIC legcal_body legcal_host_io Eigen3::Eigen nlohmann_json::nlohmann_json CLI11::CLI11
   PRIVATE legcal_warnings)
-
-# The simulator's tests live in tests/unit/sim; hooked in here until tests/unit/CMakeLists.txt adds them.
-find_package(GTest)
-if((TARGET GTest::gtest OR GTest_FOUND) AND NOT TARGET legcal_sim_tests)
-  include(GoogleTest)
-  add_subdirectory(${PROJECT_SOURCE_DIR}/tests/unit/sim ${CMAKE_CURRENT_BINARY_DIR}/sim_tests)
-endif()
+legcal_glue_sources(src/sim_cli.cpp src/body_options.cpp)  # the simulate command and the body options

@@ -1,9 +1,9 @@
 // legcal-hub-linux: the hub application on a Linux-based hub, and in the HIL guest. The host link is SocketCAN
 // (--can IFNAME), the HID function of a USB gadget (--hidg /dev/hidgN, or --usb-gadget UDC to create the gadget
-// too), or a uhid device (--uhid); the IMUs are either a replayed recording
-// (--replay, what the HIL guest uses: the raw chip counts of tests/target/make_hub_window.py) or, on a machine
-// without the SPI chips, the sim board's emulators. The local socket of the sim board is accepted too, so the
-// board can be exercised where there is neither a CAN interface nor a gadget.
+// too), or a uhid device (--uhid); the IMUs are a replayed recording (--replay, what the HIL guest uses: the raw
+// chip counts of tests/target/make_hub_window.py). The local socket of the sim board is accepted too, so the board
+// can be exercised where there is neither a CAN interface nor a gadget. It carries no simulator: emulated IMUs on a
+// simulated wearer are the sim board's (legcal-hub-sim).
 #include <algorithm>
 #include <cstdio>
 #include <cstring>
@@ -19,7 +19,6 @@
 #include <nlohmann/json.hpp>
 #include <unistd.h>
 
-#include "legcal/firmware/boards/emulated_imus.hpp"
 #include "legcal/firmware/boards/host_board.hpp"
 #include "legcal/firmware/sensing/replay_imu.hpp"
 #include "legcal/hal/linux/gadget_hid_endpoint.hpp"
@@ -35,7 +34,8 @@ namespace hal = legcal::hal;
 namespace proto = legcal::proto;
 
 constexpr const char* kName = "legcal-hub-linux";
-constexpr std::uint16_t kHwVersion = 0x0101;  // 1.1: the Linux hub
+constexpr std::uint16_t kHwVersion = 0x0101;     // 1.1: the Linux hub
+constexpr std::uint64_t kDefaultSerialSeed = 1;  // the serial without --serial (the sim board's for seed 1)
 
 /// f_hid holds one IN report at a time (EAGAIN until the host has polled it), where the MCU's USB stack has an IN
 /// FIFO: this queue stands in for that FIFO, so the two reports of a SampleFrame are not cut apart. The main loop
@@ -347,38 +347,26 @@ struct LinuxOptions {
   bool uhid = false;
   std::string udc_state;
   std::string replay;
+  std::string truth_path;
 };
 
-int run(const firmware::boards::HubOptions& hub, const firmware::boards::EmulatorOptions& emu,
-        const firmware::boards::SocketOptions& sock, const LinuxOptions& lo,
+int run(const firmware::boards::HubOptions& hub, const firmware::boards::SocketOptions& sock, const LinuxOptions& lo,
         const hal::sim::FaultConfig& fault_config) {
   firmware::app::BoardInfo board;
-  board.serial = hub.serial != 0 ? hub.serial : firmware::boards::serial_from_seed(emu.seed);
+  board.serial = hub.serial != 0 ? hub.serial : firmware::boards::serial_from_seed(kDefaultSerialSeed);
   board.hw_version = kHwVersion;
   firmware::boards::HostClock clock(hub.time_mode(), hub.speed);
   std::string error;
 
-  std::unique_ptr<ReplayImus> replay;
-  std::unique_ptr<firmware::boards::EmulatedImus> emulated;
-  std::array<firmware::sensing::Imu*, 3> imus{};
-  std::string imu_text;
-  if (!lo.replay.empty()) {
-    replay = ReplayImus::open(lo.replay, clock, &error);
-    if (!replay) {
-      std::fprintf(stderr, "%s: %s\n", kName, error.c_str());
-      return 2;
-    }
-    imus = replay->imus();
-    imu_text = replay->describe();
-  } else {
-    emulated = std::make_unique<firmware::boards::EmulatedImus>(emu, clock, hub.duration_s);
-    imus = emulated->imus();
-    imu_text = emulated->describe();
+  const std::unique_ptr<ReplayImus> replay = ReplayImus::open(lo.replay, clock, &error);
+  if (!replay) {
+    std::fprintf(stderr, "%s: %s\n", kName, error.c_str());
+    return 2;
   }
-  if (!emu.truth_path.empty()) {
-    const bool ok =
-        replay ? replay->write_truth(emu.truth_path, &error) : emulated->write_truth(emu.truth_path, &error);
-    if (!ok) {
+  const std::array<firmware::sensing::Imu*, 3> imus = replay->imus();
+  const std::string imu_text = replay->describe();
+  if (!lo.truth_path.empty()) {
+    if (!replay->write_truth(lo.truth_path, &error)) {
       std::fprintf(stderr, "%s: %s\n", kName, error.c_str());
       return 2;
     }
@@ -418,25 +406,10 @@ int run(const firmware::boards::HubOptions& hub, const firmware::boards::Emulato
 
   firmware::boards::HubRunner::Hooks hooks;
   ReplayImus* r = replay.get();
-  firmware::boards::EmulatedImus* e = emulated.get();
-  hooks.on_start = [r](firmware::app::Hub& h) {
-    if (r != nullptr) {
-      r->rewind(h.next_sample_us());
-    }
-  };
-  hooks.on_time = [e](std::uint64_t t_us) {
-    if (e != nullptr) {
-      e->on_time(t_us);
-    }
-  };
+  hooks.on_start = [r](firmware::app::Hub& h) { r->rewind(h.next_sample_us()); };
   // The recording's last sample is not held for ever: a frozen sample with a non-zero rate is motion no body makes,
   // and a host that calibrated on it would solve garbage. At the end of the recording the device goes away.
-  hooks.finished = [r](std::uint64_t t_us) { return r != nullptr && r->finished(t_us); };
-  hooks.print_stats = [e]() {
-    if (e != nullptr) {
-      e->print_stats(kName);
-    }
-  };
+  hooks.finished = [r](std::uint64_t t_us) { return r->finished(t_us); };
   firmware::boards::HubRunner runner(clock, imus, *port, nv->storage(), board, hooks);
   firmware::boards::RunSettings rs;
   rs.board_name = kName;
@@ -452,9 +425,8 @@ int run(const firmware::boards::HubOptions& hub, const firmware::boards::Emulato
 int main(int argc, char** argv) {
   CLI::App app{
       "legcal-hub-linux: the hub firmware on a Linux hub or the HIL guest, on SocketCAN or a USB gadget's HID "
-      "function, with replayed or emulated IMUs"};
+      "function, with replayed IMUs"};
   firmware::boards::HubOptions hub;
-  firmware::boards::EmulatorOptions emu;
   firmware::boards::SocketOptions sock;
   LinuxOptions lo;
   auto* can = app.add_option("--can", lo.can_ifname, "SocketCAN interface of the host link (e.g. can0, vcan0)");
@@ -478,10 +450,12 @@ int main(int argc, char** argv) {
   app.add_option(
          "--replay", lo.replay,
          "Replay this hub window (tests/target/make_hub_window.py format, or `legcal replay FILE`) as the IMUs; "
-         "the board stops at its end. Default: emulated ICM-20948s on a simulated wearer")
+         "the board stops at its end")
+      ->required()
       ->check(CLI::ExistingFile);
+  app.add_option("--truth", lo.truth_path,
+                 "Write the replayed window's true lever arms (its header) to this JSON file");
   firmware::boards::add_hub_options(app, hub);
-  firmware::boards::add_emulator_options(app, emu);
   firmware::boards::FaultOptions fault_options;
   firmware::boards::add_fault_options(app, fault_options);
   hal::sim::FaultConfig faults;
@@ -502,7 +476,7 @@ int main(int argc, char** argv) {
     return app.exit(e);
   }
   try {
-    return run(hub, emu, sock, lo, faults);
+    return run(hub, sock, lo, faults);
   } catch (const std::exception& e) {
     std::fprintf(stderr, "%s: %s\n", kName, e.what());
     return 2;

@@ -1,8 +1,5 @@
-# Added from tools/sim (for now) and later from tests/unit: the first one defines the target.
-if(TARGET legcal_sim_tests)
-  return()
-endif()
-
+# The simulator's tests: body kinematics, artefacts, motions, sensors, recordings, the simulate command, the
+# realistic evaluation.
 add_executable(legcal_sim_tests
   kinematics_test.cpp
   artefact_kinematics_test.cpp

@@ -6,11 +6,12 @@
 #include <string>
 
 #include "legcal/fusion/fusion.hpp"
-#include "legcal/host/broad.hpp"
 #include "legcal/io/recording.hpp"
 #include "legcal/util/expected.hpp"
 
 namespace legcal::host {
+
+enum class FusionMode { k6d, k9d };
 
 struct FuseReport {
   std::array<bool, io::kImuCount> fused{};                ///< IMUs that got S_quat_* columns

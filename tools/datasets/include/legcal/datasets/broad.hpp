@@ -1,5 +1,6 @@
 // BROAD benchmark (Laidig, Caruso, Cereatti, Seel, Data 6(7) 2021, CC BY 4.0): trial loading and its error metric.
-// Host only: MAT files through libmatio, std::vector storage.
+// A lab reader (MAT files through libmatio, std::vector storage): `legcal-lab bench fusion` and the tests use it;
+// nothing that ships links it.
 #pragma once
 
 #include <array>
@@ -8,9 +9,10 @@
 #include <vector>
 
 #include "legcal/fusion/fusion.hpp"
+#include "legcal/host/fuse.hpp"
 #include "legcal/util/expected.hpp"
 
-namespace legcal::host {
+namespace legcal::datasets {
 
 /// One BROAD trial as stored in its MAT file (only what the benchmark needs).
 struct BroadTrial {
@@ -43,10 +45,8 @@ struct OrientationErrors {
                                              const std::vector<std::array<double, 4>>& q_ref_wxyz,
                                              const std::vector<bool>& movement);
 
-enum class FusionMode { k6d, k9d };
-
 /// Runs the float filter over a trial from its first sample; returns one quaternion per sample (w, x, y, z).
 [[nodiscard]] std::vector<std::array<double, 4>> run_filter(const BroadTrial& trial,
-                                                            const fusion::Params<float>& params, FusionMode mode);
+                                                            const fusion::Params<float>& params, host::FusionMode mode);
 
-}  // namespace legcal::host
+}  // namespace legcal::datasets

@@ -7,15 +7,15 @@
 
 #include <nlohmann/json.hpp>
 
-#include "commands.hpp"
-#include "legcal/host/broad.hpp"
+#include "lab_commands.hpp"
+#include "legcal/datasets/broad.hpp"
 #include "legcal/io/file.hpp"
 
 #ifndef LEGCAL_SOURCE_DIR
 #define LEGCAL_SOURCE_DIR "."
 #endif
 
-namespace legcal::cli {
+namespace legcal::lab {
 namespace {
 
 struct BenchFusionArgs {
@@ -31,7 +31,7 @@ std::string default_broad_dir() {
 }
 
 /// Wall time per update of the float filter alone (inputs converted beforehand, output quaternion taken).
-double ns_per_update(const host::BroadTrial& t, host::FusionMode mode) {
+double ns_per_update(const datasets::BroadTrial& t, host::FusionMode mode) {
   std::vector<Vec3<float>> gyr(t.size());
   std::vector<Vec3<float>> acc(t.size());
   std::vector<Vec3<float>> mag(t.size());
@@ -65,15 +65,15 @@ double ns_per_update(const host::BroadTrial& t, host::FusionMode mode) {
 
 int run_bench_fusion(const BenchFusionArgs& a) {
   const std::string dir = a.broad.empty() ? default_broad_dir() : a.broad;
-  const auto files = host::list_broad_trials(dir);
+  const auto files = datasets::list_broad_trials(dir);
   if (!files) {
-    std::fprintf(stderr, "legcal bench fusion: %s\n", files.error().c_str());
+    std::fprintf(stderr, "legcal-lab bench fusion: %s\n", files.error().c_str());
     return 1;
   }
   const fusion::Params<float> params;
   nlohmann::ordered_json trials = nlohmann::ordered_json::array();
-  host::OrientationErrors sum9;
-  host::OrientationErrors sum6;
+  datasets::OrientationErrors sum9;
+  datasets::OrientationErrors sum6;
   double ns9 = 0.0;
   double ns6 = 0.0;
   std::size_t samples = 0;
@@ -82,15 +82,15 @@ int run_bench_fusion(const BenchFusionArgs& a) {
       "parameter set\n");
   std::printf("%-46s | %7s %7s %7s | %7s %7s %7s\n", "trial", "9D tot", "head", "incl", "6D tot", "head", "incl");
   for (const std::string& path : *files) {
-    const auto trial = host::read_broad_trial(path);
+    const auto trial = datasets::read_broad_trial(path);
     if (!trial) {
-      std::fprintf(stderr, "legcal bench fusion: %s\n", trial.error().c_str());
+      std::fprintf(stderr, "legcal-lab bench fusion: %s\n", trial.error().c_str());
       return 1;
     }
-    const auto e9 = host::broad_errors(host::run_filter(*trial, params, host::FusionMode::k9d), trial->opt_quat_wxyz,
-                                       trial->movement);
-    const auto e6 = host::broad_errors(host::run_filter(*trial, params, host::FusionMode::k6d), trial->opt_quat_wxyz,
-                                       trial->movement);
+    const auto e9 = datasets::broad_errors(datasets::run_filter(*trial, params, host::FusionMode::k9d),
+                                           trial->opt_quat_wxyz, trial->movement);
+    const auto e6 = datasets::broad_errors(datasets::run_filter(*trial, params, host::FusionMode::k6d),
+                                           trial->opt_quat_wxyz, trial->movement);
     std::printf("%-46s | %7.2f %7.2f %7.2f | %7.2f %7.2f %7.2f\n", trial->name.c_str(), e9.total_deg, e9.heading_deg,
                 e9.inclination_deg, e6.total_deg, e6.heading_deg, e6.inclination_deg);
     for (auto* acc : {&sum9, &sum6}) {
@@ -104,7 +104,7 @@ int run_bench_fusion(const BenchFusionArgs& a) {
     ns9 += ns_per_update(*trial, host::FusionMode::k9d) * n;
     ns6 += ns_per_update(*trial, host::FusionMode::k6d) * n;
     samples += trial->size();
-    auto errors = [](const host::OrientationErrors& e) {
+    auto errors = [](const datasets::OrientationErrors& e) {
       return nlohmann::ordered_json{{"total_deg", e.total_deg},
                                     {"heading_deg", e.heading_deg},
                                     {"inclination_deg", e.inclination_deg},
@@ -142,7 +142,7 @@ int run_bench_fusion(const BenchFusionArgs& a) {
     j["filter_bytes"] = sizeof(fusion::OrientationFilter<float>);
     std::string error;
     if (!io::write_text_file_atomic(a.json, j.dump(2) + "\n", &error)) {
-      std::fprintf(stderr, "legcal bench fusion: %s\n", error.c_str());
+      std::fprintf(stderr, "legcal-lab bench fusion: %s\n", error.c_str());
       return 1;
     }
   }
@@ -166,4 +166,4 @@ void add_bench_command(CLI::App& app) {
   fusion_cmd->callback([args]() { std::exit(run_bench_fusion(*args)); });
 }
 
-}  // namespace legcal::cli
+}  // namespace legcal::lab

@@ -1,4 +1,4 @@
-#include "legcal/host/broad.hpp"
+#include "legcal/datasets/broad.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -8,7 +8,7 @@
 
 #include <matio.h>
 
-namespace legcal::host {
+namespace legcal::datasets {
 
 namespace {
 
@@ -171,7 +171,7 @@ OrientationErrors broad_errors(const std::vector<std::array<double, 4>>& q_est_w
 }
 
 std::vector<std::array<double, 4>> run_filter(const BroadTrial& trial, const fusion::Params<float>& params,
-                                              FusionMode mode) {
+                                              host::FusionMode mode) {
   std::vector<std::array<double, 4>> out(trial.size(), {1.0, 0.0, 0.0, 0.0});
   auto made = fusion::OrientationFilter<float>::make(params, static_cast<float>(1.0 / trial.rate_hz));
   if (!made) {
@@ -182,15 +182,15 @@ std::vector<std::array<double, 4>> run_filter(const BroadTrial& trial, const fus
     return Vec3<float>(static_cast<float>(a[0]), static_cast<float>(a[1]), static_cast<float>(a[2]));
   };
   for (std::size_t i = 0; i < trial.size(); ++i) {
-    const auto r = mode == FusionMode::k9d
+    const auto r = mode == host::FusionMode::k9d
                        ? f.update(v3(trial.gyr_rad_s[i]), v3(trial.acc_mps2[i]), v3(trial.mag_ut[i]))
                        : f.update(v3(trial.gyr_rad_s[i]), v3(trial.acc_mps2[i]));
     static_cast<void>(r);  // a skipped (non-finite) sample keeps the previous orientation, which is the output
-    const Quat<float> q = mode == FusionMode::k9d ? f.quat_9d() : f.quat_6d();
+    const Quat<float> q = mode == host::FusionMode::k9d ? f.quat_9d() : f.quat_6d();
     out[i] = {static_cast<double>(q.w()), static_cast<double>(q.x()), static_cast<double>(q.y()),
               static_cast<double>(q.z())};
   }
   return out;
 }
 
-}  // namespace legcal::host
+}  // namespace legcal::datasets

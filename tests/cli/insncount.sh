@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # ctest: the instruction-count plugin on the Cortex-M4F test image. Two runs must give the same total; a mark on
 # main must fire once, between 0 and the total; a mark on the reset handler (the first instruction) must read 0.
-#   test_insncount.sh PLUGIN.so       image from LEGCAL_TARGET_BUILD (else build/cortex-m4f of this tree)
+#   insncount.sh PLUGIN.so           image from LEGCAL_TARGET_BUILD (else build/cortex-m4f of this tree)
 set -u
 plugin=$1
 root="$(cd "$(dirname "$0")/../.." && pwd)"
