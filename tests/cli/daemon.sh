@@ -12,7 +12,7 @@
 #   config      legcald refuses a bad config naming the line and key; --check-config; --help
 # Hub clocks run in virtual time (--time virtual: as fast as legcald reads, lossless, and standing still until the
 # host's first command, so a loaded CI machine gives the same samples at the same hub times). The test
-# fake hub (tests/fakehub) is left only where the firmware cannot behave that way: a read-back that differs from
+# fake hub (tools/fakehub) is left only where the firmware cannot behave that way: a read-back that differs from
 # what was stored (--corrupt-readback; the firmware returns its NV record byte for byte).
 # usage: daemon.sh LEGCALD LEGCAL HUB_SIM FAKE_HUB CASE
 set -euo pipefail
@@ -132,17 +132,33 @@ plugin)
   "$legcal" show --device ffff --json >/dev/null 2>"$dir/err.txt" || rc=$?
   [ "$rc" -eq 1 ] && grep -q unknown_device "$dir/err.txt" || fail "unknown device: rc $rc $(cat "$dir/err.txt")"
   "$legcal" devices >/dev/null || fail "daemon gone after a bad request"
-  # Unplugged, the daemon goes idle: a busy loop (an unread wake-up pipe once spun a core after the first
-  # detach) would use about all of the 3 s; an idle one a few clock ticks.
+  # Unplugged, the daemon goes idle: its device scan sleeps scan_interval_ms (100) per pass, so it makes at most
+  # 10 passes a second, fewer on a slow machine. A busy loop (an unread wake-up pipe once spun a core after the
+  # first detach) makes thousands. Each reading is the count and the monotonic time of its answer.
   kill -TERM "$hub_pid"
   wait "$hub_pid" 2>/dev/null || true
   for _ in $(seq 50); do grep -q "detached" "$dir/legcald.log" && break; sleep 0.1; done
   sleep 0.5
-  cpu0=$(awk '{print $14 + $15}' "/proc/$legcald_pid/stat")
+  passes() {
+    python3 - "$sock" <<'PY'
+import json, socket, sys, time
+s = socket.socket(socket.AF_UNIX, socket.SOCK_STREAM)
+s.connect(sys.argv[1])
+s.sendall(b'{"cmd": "version"}\n')
+buf = b""
+while not buf.endswith(b"\n"):
+    chunk = s.recv(4096)
+    if not chunk:
+        break
+    buf += chunk
+print(json.loads(buf.splitlines()[-1])["scan_passes"], time.monotonic())
+PY
+  }
+  read -r n0 t0 <<<"$(passes)" || fail "version request failed"
   sleep 3
-  cpu1=$(awk '{print $14 + $15}' "/proc/$legcald_pid/stat")
-  ticks=$(getconf CLK_TCK)
-  [ $((cpu1 - cpu0)) -lt $((ticks)) ] || fail "idle legcald used $((cpu1 - cpu0)) of $((3 * ticks)) clock ticks in 3 s"
+  read -r n1 t1 <<<"$(passes)" || fail "version request failed"
+  python3 -c "import sys; n, dt = $n1 - $n0, $t1 - $t0; sys.exit(0 if n <= 10 * dt * 1.2 + 3 else 1)" ||
+    fail "idle legcald's device scan made $((n1 - n0)) passes in $(python3 -c "print(round($t1 - $t0, 1))") s (10 a second at most)"
   ;;
 unplug)
   start_daemon ""

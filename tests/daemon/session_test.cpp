@@ -519,9 +519,12 @@ TEST_F(SessionTest, SolveOnCommandAndTimeSync) {
 
 // ---------------------------------------------------------------------------------------------------------------
 
-// A child process rewrites the history over and over, reporting each save that returned; it is killed with
-// SIGKILL at a different moment each round. The file must then hold a whole document: the last reported one, or
-// the one after it (renamed into place before the report got out), never a torn or empty file.
+// A child process rewrites the history over and over, reporting each save that returned; once it has reported a
+// save in this round it is killed with SIGKILL, after a pause that differs from round to round (0 to 29 ms: a
+// save is a 100 kB write plus an fsync, so the kills land in different phases of it). The file must then hold a
+// whole document: the last reported one, or the one after it (renamed into place before the report got out),
+// never a torn or empty file. Waiting for the report, not for a time, makes every round test a writer that ran,
+// however slow the machine.
 TEST(HistoryStore, KillNineDuringAWriteLeavesTheLastCompleteDocument) {
   TempDir dir;
   const HistoryStore store(dir.path);
@@ -556,13 +559,14 @@ TEST(HistoryStore, KillNineDuringAWriteLeavesTheLastCompleteDocument) {
       }
     }
     ::close(fds[1]);
-    // 5 to 150 ms: a save is a 100 kB write plus an fsync, so the kills fall in every phase of it.
-    ::usleep(static_cast<useconds_t>(5000 + (round * 37000) % 145000));
+    std::int64_t g = 0;
+    ASSERT_EQ(::read(fds[0], &g, sizeof g), static_cast<ssize_t>(sizeof g)) << "round " << round << ": no save";
+    reported = g;
+    ::usleep(static_cast<useconds_t>((round * 7919) % 30000));
     ::kill(child, SIGKILL);
     int status = 0;
     ASSERT_EQ(::waitpid(child, &status, 0), child);
     ASSERT_TRUE(WIFSIGNALED(status)) << "the writer stopped on its own (status " << status << ")";
-    std::int64_t g = 0;
     while (::read(fds[0], &g, sizeof g) == static_cast<ssize_t>(sizeof g)) {
       reported = g;
     }
@@ -578,7 +582,6 @@ TEST(HistoryStore, KillNineDuringAWriteLeavesTheLastCompleteDocument) {
     next_was_in_place += on_disk == reported + 1 ? 1 : 0;
     reported = on_disk;
   }
-  EXPECT_GE(reported, 10) << "the writer hardly ran: the kills tested little";
   std::printf("%d rounds, %lld saves, the save after the last report already in place in %d\n", kRounds,
               static_cast<long long>(reported), next_was_in_place);
   ASSERT_TRUE(store.save(1, doc, &error)) << "a save after the kills: " << error;

@@ -1,7 +1,9 @@
 // The whole calibration pipeline against the simulator's exact kinematics.
 #include "legcal/host/calibration.hpp"
 
+#include <array>
 #include <cmath>
+#include <cstdio>
 #include <limits>
 #include <vector>
 
@@ -253,25 +255,57 @@ TEST(Calibration, MissingImuAndIrregularTimeAreInputErrors) {
   EXPECT_NE(r2.error().find("non-uniform"), std::string::npos);
 }
 
-TEST(Calibration, UncertaintyShrinksWithNoiseAndCoversTheError) {
-  sim::SimConfig c;
-  c.duration_s = 30.0;
-  c.seed = 5;
-  c.noise.gyr_noise_rad_s = 0.005;
-  c.noise.acc_noise_mps2 = 0.05;
-  const auto out = sim::simulate(c);
-  const auto r = host::run_pipeline<double>(out.rec, host::PipelineOptions<double>());
-  ASSERT_TRUE(r.has_value());
-  ASSERT_TRUE(r->result.ok()) << calib::to_string(r->result.status);
-  const Errors e = errors(r->result, out.truth);
-  EXPECT_LT(e.hip_m, 5e-3);
-  EXPECT_LT(e.knee_perp_m, 5e-3);
-  for (int i = 0; i < 12; ++i) {
-    EXPECT_GT(r->result.observability.std(i), 0.0);
-    EXPECT_LT(r->result.observability.std(i), 0.01);
+// White noise only (the noise the reported sigmas model): the same window at two noise levels. Halving the noise
+// must shrink every component's 1-sigma, and the sum of the sigmas by about as much as measured (0.64: the residual
+// the sigmas scale with holds the smoothing's bias as well as the noise). The sigmas do not cover the error here:
+// the errors, 0.03-0.7 mm, are mostly that bias (0.4 mm on exact data) and stay when the noise halves.
+TEST(Calibration, UncertaintyShrinksWhenTheNoiseDoes) {
+  struct Run {
+    Errors e;
+    std::array<double, 12> std{};
+    double excitation_hip = 0.0;
+    double excitation_knee = 0.0;
+  };
+  auto run = [](double scale) {
+    sim::SimConfig c;
+    c.duration_s = 30.0;
+    c.seed = 5;
+    c.noise.gyr_noise_rad_s = 0.005 * scale;
+    c.noise.acc_noise_mps2 = 0.05 * scale;
+    const auto out = sim::simulate(c);
+    const auto r = host::run_pipeline<double>(out.rec, host::PipelineOptions<double>());
+    Run x;
+    EXPECT_TRUE(r.has_value());
+    if (!r.has_value()) {
+      return x;
+    }
+    EXPECT_TRUE(r->result.ok()) << calib::to_string(r->result.status);
+    x.e = errors(r->result, out.truth);
+    for (std::size_t i = 0; i < 12; ++i) {
+      x.std[i] = r->result.observability.std(static_cast<int>(i));
+    }
+    x.excitation_hip = r->result.excitation_hip;
+    x.excitation_knee = r->result.excitation_knee;
+    return x;
+  };
+  const Run full = run(1.0);
+  const Run half = run(0.5);
+  EXPECT_LT(full.e.hip_m, 5e-3);
+  EXPECT_LT(full.e.knee_perp_m, 5e-3);
+  EXPECT_GT(full.excitation_hip, 0.5);
+  EXPECT_GT(full.excitation_knee, 0.5);
+  double sum_full = 0.0;
+  double sum_half = 0.0;
+  for (std::size_t i = 0; i < 12; ++i) {
+    EXPECT_GT(full.std[i], 0.0) << i;
+    EXPECT_LT(full.std[i], 0.01) << i;
+    EXPECT_LT(half.std[i], full.std[i]) << "component " << i << ": halving the noise did not shrink its 1-sigma";
+    sum_full += full.std[i];
+    sum_half += half.std[i];
   }
-  EXPECT_GT(r->result.excitation_hip, 0.5);
-  EXPECT_GT(r->result.excitation_knee, 0.5);
+  std::printf("sum of the 1-sigmas, half noise / full noise: %.3f\n", sum_half / sum_full);
+  EXPECT_LT(sum_half / sum_full, 0.77);  // measured 0.64; white noise alone would give 0.5
+  EXPECT_GT(sum_half / sum_full, 0.45);
 }
 
 }  // namespace

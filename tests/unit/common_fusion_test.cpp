@@ -10,8 +10,8 @@
 
 #include <gtest/gtest.h>
 
+#include "legcal/datasets/broad.hpp"
 #include "legcal/fusion/fusion.hpp"
-#include "legcal/host/broad.hpp"
 #include "legcal/host/fuse.hpp"
 
 #ifndef LEGCAL_TEST_DATA_DIR
@@ -297,12 +297,12 @@ TEST(BroadMetric, SplitsHeadingFromInclination) {
   const std::vector<std::array<double, 4>> about_z(2, {std::cos(h), 0.0, 0.0, std::sin(h)});
   const std::vector<std::array<double, 4>> about_x(2, {std::cos(h), std::sin(h), 0.0, 0.0});
   const std::vector<bool> movement = {true, false};
-  const auto ez = host::broad_errors(about_z, ref, movement);
+  const auto ez = datasets::broad_errors(about_z, ref, movement);
   EXPECT_EQ(ez.samples, 1U);
   EXPECT_NEAR(ez.total_deg, 10.0, 1e-9);
   EXPECT_NEAR(ez.heading_deg, 10.0, 1e-9);
   EXPECT_NEAR(ez.inclination_deg, 0.0, 1e-6);
-  const auto ex = host::broad_errors(about_x, ref, movement);
+  const auto ex = datasets::broad_errors(about_x, ref, movement);
   EXPECT_NEAR(ex.heading_deg, 0.0, 1e-9);
   EXPECT_NEAR(ex.inclination_deg, 10.0, 1e-9);
 }
@@ -310,7 +310,7 @@ TEST(BroadMetric, SplitsHeadingFromInclination) {
 /// tests/data/broad_01_28s_48s.bin (see tests/data/README.md): BROAD trial 01, seconds 28-48, int16.
 struct Excerpt {
   double rate_hz = 0.0;
-  host::BroadTrial trial;
+  datasets::BroadTrial trial;
 };
 
 bool load_excerpt(Excerpt* out) {
@@ -331,7 +331,7 @@ bool load_excerpt(Excerpt* out) {
   if (!ok) {
     return false;
   }
-  host::BroadTrial& t = out->trial;
+  datasets::BroadTrial& t = out->trial;
   t.rate_hz = static_cast<double>(rate);
   for (std::size_t i = 0; i < n; ++i) {
     const std::int16_t* r = &d[i * 14U];
@@ -354,9 +354,9 @@ TEST(Fusion, BroadExcerptAgreesWithTheOpticalReference) {
   ASSERT_TRUE(load_excerpt(&x)) << "tests/data/broad_01_28s_48s.bin missing or malformed";
   ASSERT_NEAR(x.rate_hz, 285.714, 0.01);
   ASSERT_GT(x.trial.size(), 5000U);
-  const auto q9 = host::run_filter(x.trial, fusion::Params<float>{}, host::FusionMode::k9d);
-  const auto q6 = host::run_filter(x.trial, fusion::Params<float>{}, host::FusionMode::k6d);
-  // Independent of host::broad_errors: the error over the movement samples, computed here.
+  const auto q9 = datasets::run_filter(x.trial, fusion::Params<float>{}, host::FusionMode::k9d);
+  const auto q6 = datasets::run_filter(x.trial, fusion::Params<float>{}, host::FusionMode::k6d);
+  // Independent of datasets::broad_errors: the error over the movement samples, computed here.
   double sum_total = 0.0;
   double sum_incl9 = 0.0;
   double sum_incl6 = 0.0;
@@ -380,10 +380,12 @@ TEST(Fusion, BroadExcerptAgreesWithTheOpticalReference) {
   }
   ASSERT_GT(n, 2000U);  // the excerpt holds about 14 s of the movement phase
   const double dn = static_cast<double>(n);
-  // Bounds: a few degrees total for a consumer-grade 9D filter, about a degree of inclination on slow rotation.
-  EXPECT_LT(std::sqrt(sum_total / dn), 4.0);
-  EXPECT_LT(std::sqrt(sum_incl9 / dn), 1.5);
-  EXPECT_LT(std::sqrt(sum_incl6 / dn), 1.5);
+  std::printf("BROAD excerpt: 9D total %.3f deg, 9D inclination %.3f deg, 6D inclination %.3f deg\n",
+              std::sqrt(sum_total / dn), std::sqrt(sum_incl9 / dn), std::sqrt(sum_incl6 / dn));
+  // Bounds a fifth above the measured 2.77, 0.24 and 0.24 deg (a filter change that moves them re-measures them).
+  EXPECT_LT(std::sqrt(sum_total / dn), 3.3);
+  EXPECT_LT(std::sqrt(sum_incl9 / dn), 0.29);
+  EXPECT_LT(std::sqrt(sum_incl6 / dn), 0.29);
 }
 
 TEST(FuseRecording, AddsQuaternionsToASingleImuFileAndChecksMag) {

@@ -124,6 +124,7 @@ void DeviceManager::scan_loop() {
       }
     }
     (void)::poll(fds.data(), fds.size(), static_cast<int>(config_.scan_interval_ms));
+    scan_passes_.fetch_add(1);
     if (stop_.load()) {
       break;
     }

@@ -274,7 +274,8 @@ void ControlServer::handle_line(const std::string& line, const std::function<boo
     (void)reply({{"daemon", "legcald"},
                  {"version", kVersion},
                  {"protocol_version", proto::kProtocolVersion},
-                 {"sources", devices_.sources_json()}});
+                 {"sources", devices_.sources_json()},
+                 {"scan_passes", devices_.scan_passes()}});
     return;
   }
   if (r.cmd == "devices") {

@@ -8,6 +8,7 @@
 
 #include <atomic>
 #include <condition_variable>
+#include <cstdint>
 #include <map>
 #include <memory>
 #include <mutex>
@@ -40,6 +41,9 @@ class DeviceManager {
                                                        std::string* why) const;
   [[nodiscard]] nlohmann::ordered_json sources_json() const;
   [[nodiscard]] const DaemonConfig& config() const noexcept { return config_; }
+  /// Passes of the device scan so far: one per `scan_interval_ms` when nothing happens, more only when a source or
+  /// a finished connection wakes it (an idle daemon that counts faster is spinning).
+  [[nodiscard]] std::uint64_t scan_passes() const noexcept { return scan_passes_.load(); }
 
  private:
   struct Connection {
@@ -56,6 +60,7 @@ class DeviceManager {
   session::HistoryStore store_;
   std::vector<std::unique_ptr<link::DeviceSource>> sources_;
   std::atomic<bool> stop_{false};
+  std::atomic<std::uint64_t> scan_passes_{0};
   std::thread scanner_;
   mutable std::mutex mu_;
   std::map<std::uint64_t, std::shared_ptr<session::Session>> sessions_;
