@@ -115,8 +115,19 @@ PY
 elif [ -z "$recording" ]; then
   # The simulated suit of tests/data (34 s of type-1 motion with consumer-MEMS errors, as the chips' register
   # counts; the simulator's true lever arms in its header): the guest runs product binaries only, no simulator.
+  # Played from 13 s on, past the motion's axis-isolation phase (one joint axis at a time, little excitation), so
+  # the plug-in window starts in the whole-leg motion: 21 s of it, as the suit once simulated here had 20 s.
   recording="$(cd "$(dirname "${BASH_SOURCE[0]}")/../data" && pwd)/hub_window_34s_100hz.bin"
-  cp "$recording" "$dir/hub.window"
+  python3 - "$recording" "$dir/hub.window" <<'PY' || fail "cannot cut the hub window"
+import struct, sys
+src, dst = sys.argv[1:3]
+b = open(src, "rb").read()
+header, count = struct.unpack_from("<II", b, 4)  # header size, sample count (tests/target/make_hub_window.py)
+skip = 1300  # 13 s at 100 Hz
+h = bytearray(b[:header])
+struct.pack_into("<I", h, 8, count - skip)
+open(dst, "wb").write(bytes(h) + b[header + 54 * skip:])
+PY
 fi
 
 daemon_pid=0
