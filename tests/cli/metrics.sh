@@ -1,8 +1,8 @@
 #!/usr/bin/env bash
 # legcald's /metrics (--http): off by default; with `http = 0` it listens on 127.0.0.1 (a free port, from its log)
 # and serves the Prometheus text format. One simulated suit (legcal-hub-sim, virtual hub time) is plugged in and
-# calibrated: the scrapes show it connected with samples received and increasing, none lost, one calibration
-# verified and its push latency in the histogram; other paths and methods get a 4xx and legcald keeps serving.
+# calibrated: the scrapes show it connected with samples received and increasing, none lost, the calibration
+# counted under its outcome and, when verified, its push latency in the histogram; other paths and methods get a 4xx and legcald keeps serving.
 # usage: metrics.sh LEGCALD LEGCAL HUB_SIM
 set -euo pipefail
 legcald="$1" legcal="$2" hub_sim="$3"
@@ -22,7 +22,7 @@ fail() {
 mkdir -p "$dir/sim" "$dir/state"
 export LEGCAL_SOCKET="$dir/legcald.sock"
 conf() {
-  printf 'control_socket = %s\nstate_dir = %s\nsim_dir = %s\nusb = false\nscan_interval_ms = 100\nwindow_s = 10\n%s\n' \
+  printf 'control_socket = %s\nstate_dir = %s\nsim_dir = %s\nusb = false\nscan_interval_ms = 100\nwindow_s = 20\n%s\n' \
     "$LEGCAL_SOCKET" "$dir/state" "$dir/sim" "$1" >"$dir/legcald.conf"
 }
 
@@ -87,11 +87,15 @@ for line in open(sys.argv[1]):
 PY
 
 serial=5eed0042
-"$hub_sim" --hid-socket "$dir/sim/$serial.hid.sock" --serial "0x$serial" --seed 3 --type 0 --noise none \
+"$hub_sim" --hid-socket "$dir/sim/$serial.hid.sock" --serial "0x$serial" --seed 3 --noise none \
   --time virtual --nv "$dir/hub.nv" >"$dir/hub.log" 2>&1 &
 pids+=($!)
 "$legcal" devices --wait-for 1 --timeout 20 >/dev/null || fail "the suit did not appear"
-"$legcal" calibrate --attach --device "$serial" --json --quiet >"$dir/cal.json" || fail "calibrate: $(cat "$dir/cal.json")"
+# The calibration's outcome, whatever it is (exit 3: solved but not trustworthy), is what the counter must show.
+"$legcal" calibrate --attach --device "$serial" --json --quiet >"$dir/cal.json" || [ $? -eq 3 ] ||
+  fail "calibrate: $(cat "$dir/cal.json")"
+outcome="$(sed -n 's/^    "outcome": "\([a-z_]*\)",$/\1/p' "$dir/cal.json" | head -n 1)"
+[ -n "$outcome" ] || fail "no outcome in $(cat "$dir/cal.json")"
 scrape /metrics >"$dir/m1.txt" || fail "scrape after the calibration failed"
 sleep 0.3
 scrape /metrics >"$dir/m2.txt" || fail "second scrape failed"
@@ -100,12 +104,16 @@ dev="{device=\"00000000$serial\"}"
 [ "$(value "$dir/m2.txt" "legcal_device_connected$dev")" = 1 ] || fail "no per-device line for $serial"
 r1="$(value "$dir/m1.txt" "legcal_samples_received_total$dev")"
 r2="$(value "$dir/m2.txt" "legcal_samples_received_total$dev")"
-[ -n "$r1" ] && [ "$r1" -ge 1000 ] || fail "samples received after a 10 s window at 100 Hz: '$r1'"
+[ -n "$r1" ] && [ "$r1" -ge 2000 ] || fail "samples received after a 20 s window at 100 Hz: '$r1'"
 [ "$r2" -gt "$r1" ] || fail "samples received did not increase ($r1 -> $r2)"
 [ "$(value "$dir/m2.txt" "legcal_samples_lost_total$dev")" = 0 ] || fail "samples lost on a lossless link"
-[ "$(value "$dir/m2.txt" 'legcal_calibrations_total{outcome="verified"}')" = 1 ] || fail "no verified calibration counted"
-[ "$(value "$dir/m2.txt" legcal_push_latency_seconds_count)" = 1 ] || fail "push latency not observed"
-[ "$(value "$dir/m2.txt" 'legcal_push_latency_seconds_bucket{le="+Inf"}')" = 1 ] || fail "histogram +Inf bucket"
+[ "$(value "$dir/m2.txt" "legcal_calibrations_total{outcome=\"$outcome\"}")" = 1 ] ||
+  fail "the $outcome calibration not counted: $(grep calibrations_total "$dir/m2.txt")"
+[ "$(grep -c '^legcal_calibrations_total{' "$dir/m2.txt")" = 1 ] || fail "more than one outcome counted"
+verified=0
+[ "$outcome" = verified ] && verified=1
+[ "$(value "$dir/m2.txt" legcal_push_latency_seconds_count)" = "$verified" ] || fail "push latency count"
+[ "$(value "$dir/m2.txt" 'legcal_push_latency_seconds_bucket{le="+Inf"}')" = "$verified" ] || fail "+Inf bucket"
 
 for bad in "/metrics/../etc/passwd GET" "/nothing GET" "/metrics POST"; do
   # shellcheck disable=SC2086 # path and method

@@ -1,7 +1,8 @@
 # Debian packages of the host programs (tools/run package): CPack's DEB generator, one package per component.
 #   legcal            legcal (CLI), legcald, its systemd unit, udev rule and conffile /etc/legcal/legcald.conf,
 #                     manual pages, bash completion; maintainer scripts in tools/package/debian
-#   legcal-hub-boards the hub firmware as Linux programs: legcal-hub-sim (simulated suit), legcal-hub-linux
+#   legcal-lab        the lab's programs: legcal-lab (simulator, evaluation, dataset readers), the hub firmware as
+#                     Linux programs legcal-hub-sim (a simulated suit) and legcal-hub-linux
 # The install rules cover only what `legcal_package_files` builds, and `install` does not build `all` first
 # (CMAKE_SKIP_INSTALL_ALL_DEPENDENCY in the top-level CMakeLists.txt): the package is made from the binaries the
 # guest preset already built for the HIL tests, without a build of its own.
@@ -29,6 +30,7 @@ endfunction()
 legcal_man(legcal 1 "lever-arm calibration of IMU training pants" ${PROJECT_SOURCE_DIR}/host/cli/dist/legcal.h2m)
 legcal_man(legcald 8 "the legcal host daemon: finds, calibrates and configures training-pants hubs"
            ${PROJECT_SOURCE_DIR}/host/daemon/dist/legcald.h2m ${PROJECT_SOURCE_DIR}/host/daemon/README.md)
+legcal_man(legcal-lab 1 "the legcal lab: simulator, evaluation, benchmarks and dataset readers")
 legcal_man(legcal-hub-sim 1 "the legcal hub firmware as a host process on a simulated wearer")
 legcal_man(legcal-hub-linux 1 "the legcal hub firmware on a Linux hub (SocketCAN, USB gadget, uhid)")
 
@@ -40,7 +42,7 @@ add_custom_command(
   DEPENDS ${_gen}/changelog
   VERBATIM)
 add_custom_target(legcal_package_files DEPENDS ${_man_files} ${_gen}/changelog.gz)
-add_dependencies(legcal_package_files legcal legcald legcal-hub-sim legcal-hub-linux)
+add_dependencies(legcal_package_files legcal legcald legcal-lab legcal-hub-sim legcal-hub-linux)
 
 # Package legcal.
 install(TARGETS legcal legcald RUNTIME DESTINATION bin COMPONENT legcal)
@@ -52,14 +54,14 @@ install(FILES host/cli/dist/legcal.bash-completion DESTINATION share/bash-comple
 install(FILES ${_gen}/man/legcal.1.gz DESTINATION share/man/man1 COMPONENT legcal)
 install(FILES ${_gen}/man/legcald.8.gz DESTINATION share/man/man8 COMPONENT legcal)
 install(FILES host/daemon/README.md DESTINATION share/doc/legcal RENAME legcald.md COMPONENT legcal)
-# Package legcal-hub-boards.
-install(TARGETS legcal-hub-sim legcal-hub-linux RUNTIME DESTINATION bin COMPONENT boards)
-install(FILES ${_gen}/man/legcal-hub-sim.1.gz ${_gen}/man/legcal-hub-linux.1.gz DESTINATION share/man/man1
-        COMPONENT boards)
-foreach(c IN ITEMS legcal boards)
+# Package legcal-lab.
+install(TARGETS legcal-lab legcal-hub-sim legcal-hub-linux RUNTIME DESTINATION bin COMPONENT lab)
+install(FILES ${_gen}/man/legcal-lab.1.gz ${_gen}/man/legcal-hub-sim.1.gz ${_gen}/man/legcal-hub-linux.1.gz
+        DESTINATION share/man/man1 COMPONENT lab)
+foreach(c IN ITEMS legcal lab)
   set(doc legcal)
-  if(c STREQUAL "boards")
-    set(doc legcal-hub-boards)
+  if(c STREQUAL "lab")
+    set(doc legcal-lab)
   endif()
   install(FILES ${_pkg}/debian/copyright ${_gen}/changelog.gz DESTINATION share/doc/${doc} COMPONENT ${c})
 endforeach()
@@ -69,7 +71,7 @@ set(CPACK_PACKAGE_NAME legcal)
 set(CPACK_PACKAGE_VENDOR "legcal")
 set(CPACK_PACKAGING_INSTALL_PREFIX /usr)
 set(CPACK_STRIP_FILES ON)
-set(CPACK_COMPONENTS_ALL legcal boards)
+set(CPACK_COMPONENTS_ALL legcal lab)
 set(CPACK_DEB_COMPONENT_INSTALL ON)
 set(CPACK_PACKAGE_DIRECTORY ${_gen})
 set(CPACK_DEBIAN_FILE_NAME DEB-DEFAULT)
@@ -91,12 +93,12 @@ string(CONCAT CPACK_COMPONENT_LEGCAL_DESCRIPTION
        "shank) on USB-HID and SocketCAN, estimates each suit's lever arms (the IMUs'\n"
        "positions relative to the hip and knee joint centres) from half a minute of\n"
        "movement, pushes them to the hub and verifies them by read-back. legcal is\n"
-       "its command-line client and the offline calibration, simulation and\n"
-       "evaluation tool.")
-set(CPACK_DEBIAN_BOARDS_PACKAGE_NAME legcal-hub-boards)
-string(CONCAT CPACK_COMPONENT_BOARDS_DESCRIPTION
-       "legcal hub firmware as Linux programs (simulated suit, Linux hub)\n"
-       "legcal-hub-sim runs the hub firmware on emulated IMUs worn by a simulated\n"
-       "person and serves it on a local socket that legcald picks up;\n"
+       "its command-line client and the offline calibration tool.")
+set(CPACK_DEBIAN_LAB_PACKAGE_NAME legcal-lab)
+string(CONCAT CPACK_COMPONENT_LAB_DESCRIPTION
+       "legcal lab: simulator, evaluation, simulated and Linux hub firmware\n"
+       "legcal-lab simulates suits, reproduces the paper's experiments and reads\n"
+       "public datasets; legcal-hub-sim runs the hub firmware on emulated IMUs worn\n"
+       "by a simulated person and serves it on a local socket that legcald picks up;\n"
        "legcal-hub-linux runs it on a Linux hub over SocketCAN, a USB gadget or uhid.")
 include(CPack)

@@ -10,9 +10,9 @@
 #      answers --version with the package's version; the bash completion completes a subcommand; removal leaves
 #      only the state directory, the conffile and the systemd enablement state that dpkg and deb-systemd-helper
 #      keep until purge; purge leaves nothing of the package (the system user stays, as in Debian).
-# usage: check.sh CACHE_DIR LEGCAL.deb LEGCAL-HUB-BOARDS.deb
+# usage: check.sh CACHE_DIR LEGCAL.deb LEGCAL-LAB.deb
 set -euo pipefail
-cache="$1" main_deb="$(realpath "$2")" boards_deb="$(realpath "$3")"
+cache="$1" main_deb="$(realpath "$2")" lab_deb="$(realpath "$3")"
 t0=$SECONDS
 step() { printf '[package check %ds] %s\n' $((SECONDS - t0)) "$*"; }
 fail() { echo "FAIL: $*" >&2; exit 1; }
@@ -26,9 +26,9 @@ trap cleanup EXIT
 trap 'exit 143' INT TERM
 version="$(dpkg-deb -f "$main_deb" Version)"
 
-step "lintian $(basename "$main_deb") $(basename "$boards_deb")"
+step "lintian $(basename "$main_deb") $(basename "$lab_deb")"
 rc=0
-out="$(lintian --fail-on error --tag-display-limit 0 "$main_deb" "$boards_deb" 2>&1)" || rc=$?
+out="$(lintian --fail-on error --tag-display-limit 0 "$main_deb" "$lab_deb" 2>&1)" || rc=$?
 grep -v 'running with root privileges is not recommended' <<<"$out" || true
 [ "$rc" -eq 0 ] || fail "lintian reports errors (exit $rc)"
 
@@ -50,7 +50,7 @@ if [ "$(id -u)" -ne 0 ]; then
   exit 0
 fi
 # The root's extra packages: the dependencies the packages name (first of any alternatives, without versions).
-deps="$( (dpkg-deb -f "$main_deb" Depends; echo ,; dpkg-deb -f "$boards_deb" Depends) | tr ',' '\n' |
+deps="$( (dpkg-deb -f "$main_deb" Depends; echo ,; dpkg-deb -f "$lab_deb" Depends) | tr ',' '\n' |
   sed -e 's/|.*//' -e 's/(.*)//' -e 's/ //g' | grep . | sort -u | paste -sd, -)"
 tarball="$cache/bookworm-minbase-$(printf '%s' "$deps" | sha256sum | cut -c1-16).tar"
 if [ ! -f "$tarball" ]; then
@@ -88,15 +88,15 @@ added() {
   [ -z "$extra" ] || fail "$4 left: $extra"
 }
 snapshot >"$work/before"
-cp "$main_deb" "$boards_deb" "$root/tmp/"
+cp "$main_deb" "$lab_deb" "$root/tmp/"
 
-step "dpkg -i $(basename "$main_deb") $(basename "$boards_deb")"
-in_root dpkg -i "/tmp/$(basename "$main_deb")" "/tmp/$(basename "$boards_deb")" >"$work/dpkg.log" 2>&1 ||
+step "dpkg -i $(basename "$main_deb") $(basename "$lab_deb")"
+in_root dpkg -i "/tmp/$(basename "$main_deb")" "/tmp/$(basename "$lab_deb")" >"$work/dpkg.log" 2>&1 ||
   { cat "$work/dpkg.log" >&2; fail "installation failed"; }
 uid="$(in_root id -u legcal)" || fail "no user legcal"
 [ "$uid" -lt 1000 ] || fail "legcal is not a system user (uid $uid)"
 [ "$(stat -c '%u %a' "$root/var/lib/legcal")" = "$uid 750" ] || fail "/var/lib/legcal is not the service's, 0750"
-for p in legcal legcald legcal-hub-sim legcal-hub-linux; do
+for p in legcal legcald legcal-lab legcal-hub-sim legcal-hub-linux; do
   got="$(in_root "/usr/bin/$p" --version)" || fail "$p --version failed"
   [ "$got" = "$p $version" ] || fail "$p --version printed '$got', the package is $version"
 done
@@ -121,8 +121,8 @@ wait "$daemon_pid" || fail "legcald did not stop cleanly on SIGTERM: $(cat "$wor
 daemon_pid=""
 rm -rf "$root/run/legcal"
 
-step "dpkg -r legcal legcal-hub-boards"
-in_root dpkg -r legcal legcal-hub-boards >"$work/dpkg.log" 2>&1 || { cat "$work/dpkg.log" >&2; fail "removal failed"; }
+step "dpkg -r legcal legcal-lab"
+in_root dpkg -r legcal legcal-lab >"$work/dpkg.log" 2>&1 || { cat "$work/dpkg.log" >&2; fail "removal failed"; }
 snapshot >"$work/removed"
 # adduser's backups of the shadow files; the state directory; the conffile; deb-systemd-helper's record of the
 # unit's enablement and its removal mask (so a reinstall keeps the administrator's choice).
@@ -130,8 +130,8 @@ kept='^\./etc/(g?shadow-|legcal|legcal/legcald\.conf|systemd/system/legcald\.ser
 added "$work/before" "$work/removed" "$kept" "removal"
 grep -qx './var/lib/legcal' "$work/removed" || fail "removal took the state directory"
 
-step "dpkg -P legcal legcal-hub-boards"
-in_root dpkg -P legcal legcal-hub-boards >"$work/dpkg.log" 2>&1 || { cat "$work/dpkg.log" >&2; fail "purge failed"; }
+step "dpkg -P legcal legcal-lab"
+in_root dpkg -P legcal legcal-lab >"$work/dpkg.log" 2>&1 || { cat "$work/dpkg.log" >&2; fail "purge failed"; }
 snapshot >"$work/purged"
 added "$work/before" "$work/purged" '^\./etc/g?shadow-$' "purge"
 step "all package checks passed"

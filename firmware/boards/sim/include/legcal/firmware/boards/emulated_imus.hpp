@@ -12,6 +12,7 @@
 #include <functional>
 #include <memory>
 #include <string>
+#include <vector>
 
 #include <CLI/CLI.hpp>
 #include <Eigen/Core>
@@ -34,6 +35,18 @@ struct EmulatorOptions {
   std::string nak_imu;  ///< "A", "B" or "C": that chip stops answering (every access NAKs)
   double nak_from_s = 0.0;
   double nak_for_s = 0.0;  ///< 0: for good
+  /// false: the chips have no magnetometer (AK09916 absent) and the board says so, so the hub fuses 6D.
+  bool mag_fitted = true;
+  /// Magnetic-disturbance episodes per IMU (steel racks, weight plates): each adds a field of mag_disturbance_ut
+  /// in a random direction (G frame, fixed over the episode) to that chip's magnetometer for mag_disturbance_s,
+  /// starting at a time drawn uniformly in [0, mag_disturbance_span_s - mag_disturbance_s] of hub time.
+  int mag_disturbances = 0;
+  double mag_disturbance_s = 5.0;
+  double mag_disturbance_ut = 30.0;
+  double mag_disturbance_span_s = 30.0;
+  /// "IMU:DURATION:MM[:DEG]": a strap slip that starts when the process gets SIGUSR1 (the hub time of that moment),
+  /// for tests that must slip after something the host did (the drift watch armed), whatever the machine's speed.
+  std::string slip_on_signal;
   /// Applied to the body model's configuration after the options above (the sim board's motion and artefact
   /// options, legcal/sim/body_options.hpp); may throw std::invalid_argument.
   std::function<void(sim::SimConfig*)> configure_body;
@@ -44,7 +57,21 @@ void add_emulator_options(CLI::App& app, EmulatorOptions& o);
 /// scale, drawn from the seed). One cached body state serves the three chips asking for the same instant.
 class BodyMotion {
  public:
+  /// One magnetic-disturbance episode of one IMU.
+  struct MagEpisode {
+    std::size_t imu = 0;
+    double t0_s = 0.0;
+    double t1_s = 0.0;
+    Eigen::Vector3d field_G_ut = Eigen::Vector3d::Zero();
+  };
+  static constexpr std::size_t kMaxMagEpisodes = 64;
+
   BodyMotion(const sim::SimConfig& config, bool sensor_errors);
+  /// Draws the episodes of options (its own stream of the seed; nothing else's draws change).
+  void set_mag_disturbances(const EmulatorOptions& options);
+  [[nodiscard]] const std::vector<MagEpisode>& mag_episodes() const noexcept { return episodes_; }
+  /// Adds a slip to the body (the model is rebuilt with it; the motion before it is unchanged).
+  void add_slip(const sim::StrapSlip& slip);
   BodyMotion(const BodyMotion&) = delete;
   BodyMotion& operator=(const BodyMotion&) = delete;
 
@@ -68,6 +95,7 @@ class BodyMotion {
   sim::SimConfig config_;
   sim::LowerBodyModel model_;
   std::array<Imu, 3> imus_{};
+  std::vector<MagEpisode> episodes_;
   mutable std::uint64_t cached_t_us_ = UINT64_MAX;
   mutable sim::BodyState cached_{};
 };
@@ -84,6 +112,8 @@ class EmulatedImus {
   [[nodiscard]] std::array<firmware::sensing::Imu*, 3> imus() noexcept;
   /// Applies the fault schedule at hub time t_us (call after each tick).
   void on_time(std::uint64_t t_us) noexcept;
+  /// Starts the --slip-on-signal slip now (hub time t_us); false when there is none or it already started.
+  bool slip_now(std::uint64_t t_us);
   /// Writes the simulator's truth (legcal simulate --truth format). False with *error on failure.
   [[nodiscard]] bool write_truth(const std::string& path, std::string* error) const;
   [[nodiscard]] std::string describe() const;
@@ -102,6 +132,7 @@ class EmulatedImus {
   EmulatorOptions options_;
   std::unique_ptr<BodyMotion> body_;
   std::array<std::unique_ptr<Chip>, 3> chips_;
+  bool slipped_on_signal_ = false;
   int nak_imu_ = -1;
   bool nak_active_ = false;
   bool nak_done_ = false;
