@@ -24,6 +24,8 @@ struct CalibrateArgs {
   bool sg_window_given = false;  ///< a window on the command line is used as given, not chosen from the data
   bool no_time_offsets = false;
   bool exclude_impacts = false;
+  std::string window_criterion = "matched";
+  double matched_lowpass_s = 0.5;
   double output_rate_hz = 0.0;
   std::string json;
   bool json_given = false;  ///< --json without a file: the result JSON on stdout
@@ -56,6 +58,9 @@ int run_calibrate(const CalibrateArgs& a) {
   opt.adapt.choose_window = !a.sg_window_given;
   opt.adapt.estimate_time_offsets = !a.no_time_offsets;
   opt.adapt.exclude_impacts = a.exclude_impacts;
+  opt.adapt.criterion =
+      a.window_criterion == "raw" ? host::WindowCriterion::kRawAcc : host::WindowCriterion::kMatchedLowPass;
+  opt.adapt.matched_lowpass_window_s = a.matched_lowpass_s;
   opt.calib.knee_model = a.knee_model == "hinge"       ? calib::KneeModel::kHinge
                          : a.knee_model == "spherical" ? calib::KneeModel::kSpherical
                                                        : calib::KneeModel::kAuto;
@@ -155,6 +160,15 @@ void add_calibrate_command(CLI::App& app) {
           ->check(CLI::Range(0.01, 2.0));
   cmd->add_flag("--no-time-offsets", args->no_time_offsets,
                 "do not estimate and correct the sample-time offsets of A and C against B");
+  cmd->add_option("--window-criterion", args->window_criterion,
+                  "how the window is chosen: matched (held-out residual of model (13) with its rows low-passed) | "
+                  "raw (held-out prediction of the raw accelerometers)")
+      ->check(CLI::IsMember({"matched", "raw"}))
+      ->capture_default_str();
+  cmd->add_option("--matched-lowpass", args->matched_lowpass_s,
+                  "window criterion matched: length in seconds of the low-pass on the model's rows")
+      ->check(CLI::Range(0.05, 2.0))
+      ->capture_default_str();
   cmd->add_flag("--exclude-impacts", args->exclude_impacts,
                 "leave out of the solve the frames whose filter window covers a detected impact");
   cmd->add_option("--solver-rate", args->output_rate_hz,

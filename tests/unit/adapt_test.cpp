@@ -39,7 +39,7 @@ TEST(AdaptWindow, CleanWalkingGetsAShortWindow) {
   std::vector<KinFrame<double>> f = frames_of(s.rec);
   host::PreprocessReport rep;
   const auto po = host::adapt_preprocessing(&f, 100.0, true, calib::PreprocessOptions<double>{}, window_only(), &rep);
-  EXPECT_EQ(rep.window_criterion, "block_cv_raw_acc");
+  EXPECT_EQ(rep.window_criterion, "block_cv_matched_lowpass");
   EXPECT_LE(po.sg_window_s, 0.1);
   EXPECT_EQ(rep.window_s, po.sg_window_s);
   ASSERT_GE(rep.scores.size(), 5U);

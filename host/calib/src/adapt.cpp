@@ -113,9 +113,63 @@ bool realisable(double window_s, double rate_hz, int order) {
   return m <= calib::kMaxSgHalfWidth && 2 * m + 1 > order + 1;
 }
 
-/// Held-out prediction error of the raw accelerometers for one candidate window (two-fold block CV).
+/// The rows M, b of (13) of both joints per input sample.
+struct JointRows {
+  Mat36 m_hip = Mat36::Zero();
+  Eigen::Vector3d b_hip = Eigen::Vector3d::Zero();
+  Mat36 m_knee = Mat36::Zero();
+  Eigen::Vector3d b_knee = Eigen::Vector3d::Zero();
+  bool valid = false;
+};
+
+/// The matched evaluation model: the rows of (13) from lightly smoothed kinematics (the shortest window), then
+/// low-passed row by row. (13) is linear in the lever arms, so a linear filter applied to its rows keeps it exact
+/// for rigid motion (no bias from filtering w before squaring it), while the filter removes what does not belong
+/// to the segments' motion (wobble, impacts, gyro noise in alpha): lever arms shrunk by errors in the regressors
+/// (a short window on real data) and lever arms biased by smoothing the kinematics (a long window) both fit it
+/// worse than unbiased ones.
+std::vector<JointRows> matched_rows(const std::vector<KinFrame<double>>& raw, double rate_hz,
+                                    const calib::PreprocessOptions<double>& short_po, double lowpass_s,
+                                    std::size_t* margin_out) {
+  std::vector<JointRows> out(raw.size());
+  const auto layout = calib::preprocess_layout(rate_hz, short_po);
+  const std::vector<KinFrame<double>> f = run_preprocess(raw, rate_hz, short_po);
+  using Sg = kinematics::SavitzkyGolay<double, calib::kMaxSgHalfWidth>;
+  const auto lp = Sg::make(std::min(Sg::half_width_for(lowpass_s, 1.0 / rate_hz), calib::kMaxSgHalfWidth),
+                           short_po.sg_order, 1.0 / rate_hz);
+  if (!layout || f.empty() || !lp) {
+    *margin_out = raw.size();
+    return out;
+  }
+  const auto ms = static_cast<std::size_t>(layout->margin);
+  std::vector<JointRows> rows(f.size());
+  for (std::size_t j = 0; j < f.size(); ++j) {
+    joint_rows(f[j], Pair::kHip, &rows[j].m_hip, &rows[j].b_hip);
+    joint_rows(f[j], Pair::kKnee, &rows[j].m_knee, &rows[j].b_knee);
+  }
+  const auto ml = static_cast<std::size_t>(lp->half_width());
+  for (std::size_t j = ml; j + ml < rows.size(); ++j) {
+    JointRows& d = out[j + ms];
+    for (int k = -lp->half_width(); k <= lp->half_width(); ++k) {
+      const double w = lp->smooth_weight(k);
+      const JointRows& r = rows[static_cast<std::size_t>(static_cast<std::ptrdiff_t>(j) + k)];
+      d.m_hip += w * r.m_hip;
+      d.b_hip += w * r.b_hip;
+      d.m_knee += w * r.m_knee;
+      d.b_knee += w * r.b_knee;
+    }
+    d.valid = true;
+  }
+  *margin_out = ms + ml;
+  return out;
+}
+
+/// Held-out residual of one candidate window's lever arms (two-fold block CV): against the raw accelerometers
+/// (predicted by the candidate's own filtered kinematics), or against the matched evaluation model when eval is
+/// given.
 WindowScore score_window(const std::vector<KinFrame<double>>& raw, double rate_hz,
-                         const calib::PreprocessOptions<double>& po, std::size_t common_margin, const AdaptOptions& o) {
+                         const calib::PreprocessOptions<double>& po, std::size_t common_margin, const AdaptOptions& o,
+                         const std::vector<JointRows>* eval) {
   WindowScore s;
   s.window_s = po.sg_window_s;
   const auto layout = calib::preprocess_layout(rate_hz, po);
@@ -158,9 +212,17 @@ WindowScore score_window(const std::vector<KinFrame<double>>& raw, double rate_h
         continue;
       }
       for (std::size_t j = first + b * len; j < first + (b + 1) * len; ++j) {
+        const std::size_t in_index = j + margin;
+        if (eval != nullptr) {
+          const JointRows& r = (*eval)[in_index];
+          if (r.valid) {
+            e_hip.push_back((r.m_hip * xh - r.b_hip).squaredNorm());
+            e_knee.push_back((r.m_knee * xk - r.b_knee).squaredNorm());
+          }
+          continue;
+        }
         // The filtered kinematics predict; the raw accelerometers are the target, the same for every window.
         KinFrame<double> g = f[j];
-        const std::size_t in_index = j + margin;
         for (std::size_t imu = 0; imu < kImuCount; ++imu) {
           g.imu[imu].acc_mps2 = raw[in_index].imu[imu].acc_mps2;
         }
@@ -199,6 +261,16 @@ double choose_window(const std::vector<KinFrame<double>>& raw, double rate_hz,
     const auto l = calib::preprocess_layout(rate_hz, po);
     common = std::max(common, l ? static_cast<std::size_t>(l->margin) : 0);
   }
+  std::vector<JointRows> eval;
+  const bool matched = o.criterion == WindowCriterion::kMatchedLowPass;
+  if (matched) {
+    calib::PreprocessOptions<double> po = base;
+    po.sg_window_s = cands.front();
+    po.output_rate_hz = 0.0;
+    std::size_t m = 0;
+    eval = matched_rows(raw, rate_hz, po, o.matched_lowpass_window_s, &m);
+    common = std::max(common, m);
+  }
   report->scores.clear();
   double best_w = base.sg_window_s;
   double best = std::numeric_limits<double>::infinity();
@@ -206,14 +278,22 @@ double choose_window(const std::vector<KinFrame<double>>& raw, double rate_hz,
     calib::PreprocessOptions<double> po = base;
     po.sg_window_s = w;
     po.output_rate_hz = 0.0;
-    const WindowScore s = score_window(raw, rate_hz, po, common, o);
+    const WindowScore s = score_window(raw, rate_hz, po, common, o, matched ? &eval : nullptr);
     report->scores.push_back(s);
     if (s.score_mps2_sq < best) {
       best = s.score_mps2_sq;
       best_w = w;
     }
   }
-  report->window_criterion = "block_cv_raw_acc";
+  report->window_criterion = matched ? "block_cv_matched_lowpass" : "block_cv_raw_acc";
+  // No evidence, no change: when no candidate beats the given window by min_improvement (a window at rest, a
+  // flat criterion), the given window stays.
+  for (const WindowScore& sc : report->scores) {
+    if (std::abs(sc.window_s - base.sg_window_s) < 1e-9 && best > (1.0 - o.min_improvement) * sc.score_mps2_sq) {
+      report->window_note = "no candidate better than the given window by the minimum improvement";
+      return base.sg_window_s;
+    }
+  }
   return best_w;
 }
 

@@ -13,6 +13,11 @@
 
 namespace legcal::host {
 
+enum class WindowCriterion : std::uint8_t {
+  kRawAcc,         ///< held-out prediction of the raw accelerometers by the candidate's filtered kinematics
+  kMatchedLowPass  ///< held-out residual of the matched evaluation model (rows of (13) low-passed; adapt.cpp)
+};
+
 struct AdaptOptions {
   /// Choose the Savitzky-Golay window from the data (needs orientations: the criterion is model (13)); off: the
   /// PreprocessOptions' window is used as given.
@@ -21,6 +26,11 @@ struct AdaptOptions {
   std::vector<double> candidate_windows_s = {0.05, 0.075, 0.1, 0.15, 0.2, 0.25, 0.3, 0.4, 0.5};
   /// Contiguous blocks of the cross-validation (two folds: even blocks train, odd test, and back).
   int cv_blocks = 10;
+  WindowCriterion criterion = WindowCriterion::kMatchedLowPass;
+  /// Low-pass of the matched evaluation model: a Savitzky-Golay smoother of this length on the rows of (13).
+  double matched_lowpass_window_s = 0.5;
+  /// A candidate replaces the given window only if its score is lower by at least this fraction.
+  double min_improvement = 0.05;
   /// The largest squared residuals left out of each candidate's score (impacts, slips): a trimmed mean.
   double cv_trim_fraction = 0.05;
   /// Estimate the sample-time offsets of A and C against B and resample them (needs orientations).
