@@ -98,10 +98,10 @@ void summary_table(std::ostringstream& md, const std::string& name, const json& 
              num(k["thigh_median_z"], "%.1f");
     };
     md << "| " << s["orientation"].get<std::string>() << " | " << s["method"].get<std::string>() << " | "
-       << num(s["sg_window_s"]) << (s["sg_default"].get<bool>() ? " (default)" : "") << " | " << ok_cell(l) << " | "
-       << ok_cell(r) << " | " << cm(s["left_minus_right_ok_m"]) << " cm | " << all_cell(l) << " | " << all_cell(r)
-       << " | " << rep(l) << " / " << rep(r) << " | " << cm(l["thigh_std_median_ok_m"], "%.2f") << " / "
-       << cm(r["thigh_std_median_ok_m"], "%.2f") << " cm |\n";
+       << (s["sg_default"].get<bool>() ? std::string("chosen per window (default)") : num(s["sg_window_s"])) << " | "
+       << ok_cell(l) << " | " << ok_cell(r) << " | " << cm(s["left_minus_right_ok_m"]) << " cm | " << all_cell(l)
+       << " | " << all_cell(r) << " | " << rep(l) << " / " << rep(r) << " | " << cm(l["thigh_std_median_ok_m"], "%.2f")
+       << " / " << cm(r["thigh_std_median_ok_m"], "%.2f") << " cm |\n";
   }
   md << "\n";
   static_cast<void>(name);
