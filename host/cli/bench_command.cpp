@@ -21,6 +21,9 @@ namespace {
 struct BenchFusionArgs {
   std::string broad;
   std::string json;
+  int folds = 0;
+  int sweeps = 3;
+  std::vector<std::string> params;
 };
 
 std::string default_broad_dir() {
@@ -63,6 +66,115 @@ double ns_per_update(const host::BroadTrial& t, host::FusionMode mode) {
   return std::chrono::duration<double, std::nano>(stop - start).count() / static_cast<double>(t.size());
 }
 
+nlohmann::ordered_json errors_json(const host::OrientationErrors& e) {
+  return nlohmann::ordered_json{
+      {"total_deg", e.total_deg}, {"heading_deg", e.heading_deg}, {"inclination_deg", e.inclination_deg}};
+}
+
+/// Cross-validation: trial i (sorted by name) is in fold i mod K; each fold's figures come from parameters tuned
+/// on the other folds' trials only.
+int run_folds(const BenchFusionArgs& a, const std::vector<std::string>& files, const std::string& dir) {
+  std::vector<host::BroadTrial> all;
+  for (const std::string& path : files) {
+    auto t = host::read_broad_trial(path);
+    if (!t) {
+      std::fprintf(stderr, "legcal bench fusion: %s\n", t.error().c_str());
+      return 1;
+    }
+    all.push_back(std::move(*t));
+  }
+  const auto k = static_cast<std::size_t>(a.folds);
+  if (k < 2 || k > all.size()) {
+    std::fprintf(stderr, "legcal bench fusion: --folds must be between 2 and the number of trials (%zu)\n", all.size());
+    return 1;
+  }
+  std::printf(
+      "BROAD (Laidig et al., Data 2021, CC BY 4.0), %zu-fold cross-validation: trial i (sorted by name) in fold i mod "
+      "%zu; parameters tuned on the other folds (coordinate search over fixed grids, from the grids' middles), "
+      "errors [deg] on the fold's own trials\n",
+      k, k);
+  fusion::Params<float> defaults;
+  for (const std::string& p : a.params) {
+    if (!host::set_param(&defaults, p)) {
+      std::fprintf(stderr, "legcal bench fusion: --param expects NAME=VALUE with a Params field, got '%s'\n",
+                   p.c_str());
+      return 1;
+    }
+  }
+  const auto d9 = host::mean_errors(all, defaults, host::FusionMode::k9d);
+  std::printf("default parameters on all %zu trials: 9D total %.2f, heading %.2f, inclination %.2f\n", all.size(),
+              d9.total_deg, d9.heading_deg, d9.inclination_deg);
+  nlohmann::ordered_json folds = nlohmann::ordered_json::array();
+  host::OrientationErrors held_sum;
+  host::OrientationErrors held6_sum;
+  double per_trial_total = 0.0;
+  double per_trial_incl = 0.0;
+  for (std::size_t f = 0; f < k; ++f) {
+    std::vector<host::BroadTrial> train;
+    std::vector<host::BroadTrial> test;
+    std::string test_names;
+    for (std::size_t i = 0; i < all.size(); ++i) {
+      (i % k == f ? test : train).push_back(all[i]);
+      if (i % k == f) {
+        test_names += (test_names.empty() ? "" : " ") + all[i].name.substr(0, 2);
+      }
+    }
+    const fusion::Params<float> tuned = host::tune_on(train, defaults, a.sweeps);
+    const auto tr = host::mean_errors(train, tuned, host::FusionMode::k9d);
+    const auto te = host::mean_errors(test, tuned, host::FusionMode::k9d);
+    const auto te6 = host::mean_errors(test, tuned, host::FusionMode::k6d);
+    std::string values;
+    nlohmann::ordered_json pj;
+    for (const host::TunedParam& t : host::tuned_params()) {
+      char buf[80];
+      std::snprintf(buf, sizeof buf, "%s%s=%g", values.empty() ? "" : " ", t.name, static_cast<double>(tuned.*t.field));
+      values += buf;
+      pj[t.name] = tuned.*t.field;
+    }
+    std::printf("fold %zu: report trials %s (%zu), tuned on %zu\n  %s\n", f, test_names.c_str(), test.size(),
+                train.size(), values.c_str());
+    std::printf(
+        "  tuning trials 9D total %.2f (heading %.2f, incl %.2f); held-out 9D total %.2f (heading %.2f, incl "
+        "%.2f), 6D incl %.2f\n",
+        tr.total_deg, tr.heading_deg, tr.inclination_deg, te.total_deg, te.heading_deg, te.inclination_deg,
+        te6.inclination_deg);
+    held_sum.total_deg += te.total_deg;
+    held_sum.heading_deg += te.heading_deg;
+    held_sum.inclination_deg += te.inclination_deg;
+    held6_sum.inclination_deg += te6.inclination_deg;
+    per_trial_total += te.total_deg * static_cast<double>(test.size());
+    per_trial_incl += te.inclination_deg * static_cast<double>(test.size());
+    folds.push_back({{"report_trials", test_names},
+                     {"params", pj},
+                     {"tuning_9d", errors_json(tr)},
+                     {"held_out_9d", errors_json(te)},
+                     {"held_out_6d_inclination_deg", te6.inclination_deg}});
+  }
+  const double dk = static_cast<double>(k);
+  std::printf(
+      "held-out, mean of the %zu folds: 9D total %.2f, heading %.2f, inclination %.2f; 6D inclination %.2f "
+      "(per trial: 9D total %.2f, inclination %.2f)\n",
+      k, held_sum.total_deg / dk, held_sum.heading_deg / dk, held_sum.inclination_deg / dk,
+      held6_sum.inclination_deg / dk, per_trial_total / static_cast<double>(all.size()),
+      per_trial_incl / static_cast<double>(all.size()));
+  if (!a.json.empty()) {
+    nlohmann::ordered_json j;
+    j["dataset"] = "BROAD (Laidig, Caruso, Cereatti, Seel, Data 6(7) 2021), CC BY 4.0";
+    j["folder"] = dir;
+    j["folds"] = folds;
+    j["held_out_mean_9d"] = {{"total_deg", held_sum.total_deg / dk},
+                             {"heading_deg", held_sum.heading_deg / dk},
+                             {"inclination_deg", held_sum.inclination_deg / dk}};
+    j["held_out_mean_6d_inclination_deg"] = held6_sum.inclination_deg / dk;
+    std::string error;
+    if (!io::write_text_file_atomic(a.json, j.dump(2) + "\n", &error)) {
+      std::fprintf(stderr, "legcal bench fusion: %s\n", error.c_str());
+      return 1;
+    }
+  }
+  return 0;
+}
+
 int run_bench_fusion(const BenchFusionArgs& a) {
   const std::string dir = a.broad.empty() ? default_broad_dir() : a.broad;
   const auto files = host::list_broad_trials(dir);
@@ -70,7 +182,17 @@ int run_bench_fusion(const BenchFusionArgs& a) {
     std::fprintf(stderr, "legcal bench fusion: %s\n", files.error().c_str());
     return 1;
   }
-  const fusion::Params<float> params;
+  if (a.folds != 0) {
+    return run_folds(a, *files, dir);
+  }
+  fusion::Params<float> params;
+  for (const std::string& p : a.params) {
+    if (!host::set_param(&params, p)) {
+      std::fprintf(stderr, "legcal bench fusion: --param expects NAME=VALUE with a Params field, got '%s'\n",
+                   p.c_str());
+      return 1;
+    }
+  }
   nlohmann::ordered_json trials = nlohmann::ordered_json::array();
   host::OrientationErrors sum9;
   host::OrientationErrors sum6;
@@ -163,6 +285,13 @@ void add_bench_command(CLI::App& app) {
                          "folder with BROAD's .mat trials (default: $LEGCAL_DATA/broad, else "
                          "<repo>/../shared/data/broad)");
   fusion_cmd->add_option("--json", args->json, "also write the figures as JSON here (atomically)");
+  fusion_cmd->add_option("--folds", args->folds,
+                         "K-fold cross-validation instead: parameters tuned on K-1 folds, errors on the held-out one "
+                         "(trial i in fold i mod K)");
+  fusion_cmd->add_option("--param", args->params,
+                         "NAME=VALUE: a filter parameter other than its default (repeatable; with --folds, the start "
+                         "of the parameters not tuned)");
+  fusion_cmd->add_option("--sweeps", args->sweeps, "coordinate-search sweeps per fold (with --folds; default 3)");
   fusion_cmd->callback([args]() { std::exit(run_bench_fusion(*args)); });
 }
 

@@ -20,6 +20,7 @@ struct CalibrateArgs {
   std::string knee_axis_c;
   std::string knee_model = "auto";
   std::string differentiator = "savgol";
+  std::string orientation = "auto";
   double sg_window_s = 0.15;
   double output_rate_hz = 0.0;
   std::string json;
@@ -45,6 +46,9 @@ int run_calibrate(const CalibrateArgs& a) {
       opt.calib.method = m;
     }
   }
+  opt.orientation = a.orientation == "recording"  ? host::OrientationSource::kRecording
+                    : a.orientation == "smoothed" ? host::OrientationSource::kSmoothed
+                                                  : host::OrientationSource::kAuto;
   opt.preprocess.differentiator =
       a.differentiator == "five-point" ? calib::Differentiator::kFivePoint : calib::Differentiator::kSavitzkyGolay;
   opt.preprocess.smooth_signals = opt.preprocess.differentiator == calib::Differentiator::kSavitzkyGolay;
@@ -132,6 +136,13 @@ void add_calibrate_command(CLI::App& app) {
   cmd->add_option("--hip-axis-B", args->hip_axis_b, "hip flexion axis in B as x,y,z (default: estimated)");
   cmd->add_option("--knee-axis-B", args->knee_axis_b, "knee axis in B as x,y,z (default: estimated)");
   cmd->add_option("--knee-axis-C", args->knee_axis_c, "knee axis in C as x,y,z (default: estimated)");
+  cmd->add_option(
+         "--orientation", args->orientation,
+         "orientations: auto (the recording's quaternions, else smoothed from its raw data, 9D) | recording |\n"
+         "smoothed (the window smoother from raw gyro, acc and mag; 6D without mag, headings then from the\n"
+         "recording's quaternions); the source used is window.orientation_source in the JSON")
+      ->check(CLI::IsMember({"auto", "recording", "smoothed"}))
+      ->capture_default_str();
   cmd->add_option("--knee-model", args->knee_model, "auto | hinge | spherical")
       ->check(CLI::IsMember({"auto", "hinge", "spherical"}))
       ->capture_default_str();

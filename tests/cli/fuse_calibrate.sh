@@ -32,7 +32,7 @@ grep -q '"orientation_source": "recording"' "$dir/r1.json" || fail "r1 orientati
 rc=0
 "$bin" calibrate --input "$dir/noq.csv" --method relative --json "$dir/r2.json" >"$dir/sum2.txt" || rc=$?
 [ "$rc" -eq 0 ] || [ "$rc" -eq 3 ] || fail "calibrate without orientations exited $rc"
-grep -q '"orientation_source": "fusion_9d"' "$dir/r2.json" || fail "r2 orientation source"
+grep -q '"orientation_source": "smoothed_9d"' "$dir/r2.json" || fail "r2 orientation source"
 grep -q 'computed by the 9D fusion' "$dir/sum2.txt" || fail "summary does not say orientations were fused"
 
 # A single-IMU file (only A's columns) is valid input; 6D needs no magnetometer.

@@ -19,3 +19,8 @@ find_package(CLI11 REQUIRED)
 add_executable(legcal_daemon_bench daemon_bench.cpp)
 target_link_libraries(legcal_daemon_bench PRIVATE legcal_daemon_core legcal_fake_hub_lib legcal_sim CLI11::CLI11
                       legcal_warnings)
+
+# legcal_fusion_gait_bench: relative orientation (pelvis-thigh, thigh-shank) of the hub filter and the host smoother
+# on simulated walking and running against the truth.
+add_executable(legcal_fusion_gait_bench fusion_gait_bench.cpp)
+target_link_libraries(legcal_fusion_gait_bench PRIVATE legcal_host_fusion legcal_sim CLI11::CLI11 legcal_warnings)

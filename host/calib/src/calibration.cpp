@@ -31,6 +31,15 @@ const char* differentiator_name(calib::Differentiator d) {
 
 }  // namespace
 
+const char* to_string(OrientationSource s) noexcept {
+  switch (s) {
+    case OrientationSource::kAuto: return "auto";
+    case OrientationSource::kRecording: return "recording";
+    case OrientationSource::kSmoothed: return "smoothed";
+  }
+  return "unknown";
+}
+
 nlohmann::ordered_json result_to_json(const PipelineResult<double>& p, const PipelineOptions<double>& options) {
   const calib::CalibResult<double>& r = p.result;
   nlohmann::ordered_json j;
@@ -79,13 +88,17 @@ nlohmann::ordered_json result_to_json(const PipelineResult<double>& p, const Pip
                                                              : nlohmann::ordered_json(nullptr)},
       {"fim_eigenvalues", std::vector<double>(o.eigenvalues.data(), o.eigenvalues.data() + 12)},
       {"weakest_direction", weakest}};
-  j["window"] = {{"input_frames", p.input_frames},
-                 {"input_rate_hz", p.input_rate_hz},
-                 {"solver_frames", r.frames},
-                 {"solver_rate_hz", p.solver_rate_hz},
-                 {"differentiator", differentiator_name(options.preprocess.differentiator)},
-                 {"sg_window_s", options.preprocess.sg_window_s},
-                 {"orientation_source", p.orientation_fused ? "fusion_9d" : "recording"}};
+  j["window"] = {
+      {"input_frames", p.input_frames},
+      {"input_rate_hz", p.input_rate_hz},
+      {"solver_frames", r.frames},
+      {"solver_rate_hz", p.solver_rate_hz},
+      {"differentiator", differentiator_name(options.preprocess.differentiator)},
+      {"sg_window_s", options.preprocess.sg_window_s},
+      {"orientation_source", p.orientation_source},
+      {"orientation_requested", to_string(options.orientation)},
+      {"mag_disturbed_samples",
+       {{"A", p.mag_disturbed_samples[0]}, {"B", p.mag_disturbed_samples[1]}, {"C", p.mag_disturbed_samples[2]}}}};
   return j;
 }
 
@@ -98,7 +111,7 @@ std::string result_summary(const PipelineResult<double>& p) {
                 r.iterations, r.residual_rms);
   s << buf;
   if (p.orientation_fused) {
-    s << "  orientations: computed by the 9D fusion (the recording has none)\n";
+    s << "  orientations: " << p.orientation_source << " (window smoother from the raw data)\n";
   }
   const struct {
     const char* name;

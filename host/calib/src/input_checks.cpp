@@ -13,7 +13,7 @@ namespace legcal::host {
 namespace {
 
 constexpr double kG_mps2 = 9.80665;
-constexpr double kRestRate_rad_s = 0.2;    // below this the IMU is taken as near rest for the gravity check
+constexpr double kRestRate_rad_s = 0.2;  // below this the IMU is taken as near rest for the gravity check
 constexpr std::size_t kMinRestSamples = 20;
 // Median |acc| below 0.5 g: in g (it reads 1 at rest, a few in vigorous motion) or gravity removed. Above 10 g:
 // some other unit (mg, cm/s^2). Not tighter above: over a window without rest, a shank in vigorous movement has a
@@ -54,7 +54,9 @@ std::string fmt(const char* f, ...) {
   return buf;
 }
 
-double norm3(const std::array<double, 3>& v) { return std::sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]); }
+double norm3(const std::array<double, 3>& v) {
+  return std::sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
+}
 
 template <std::size_t N>
 bool finite(const std::array<double, N>& v) {
@@ -96,9 +98,10 @@ Expected<void, std::string> check_recording(const io::Recording& rec) {
   }
   const double span_s = rec.t_s[n - 1] - rec.t_s[0];
   if (n > kMaxWindowSamples || span_s > kMaxWindow_s) {
-    return make_unexpected(fmt("the window is %.0f s and %zu samples: longer than the %.0f s / %zu samples a "
-                               "calibration takes (cut the movement you want out of the recording)",
-                               span_s, n, kMaxWindow_s, kMaxWindowSamples));
+    return make_unexpected(
+        fmt("the window is %.0f s and %zu samples: longer than the %.0f s / %zu samples a "
+            "calibration takes (cut the movement you want out of the recording)",
+            span_s, n, kMaxWindow_s, kMaxWindowSamples));
   }
   for (std::size_t s = 0; s < io::kImuCount; ++s) {
     if (!rec.has_imu[s]) {
@@ -133,9 +136,10 @@ Expected<void, std::string> check_recording(const io::Recording& rec) {
     }
     const double rate95 = percentile(rate_norm, 0.95);
     if (rate95 > kMaxPlausibleRate_rad_s) {
-      return make_unexpected(fmt("IMU %c: 5 %% of the samples turn faster than %.0f rad/s (%.0f rad/s): the rate "
-                                 "looks like it is in deg/s; multiply it by pi/180",
-                                 imu, kMaxPlausibleRate_rad_s, rate95));
+      return make_unexpected(
+          fmt("IMU %c: 5 %% of the samples turn faster than %.0f rad/s (%.0f rad/s): the rate "
+              "looks like it is in deg/s; multiply it by pi/180",
+              imu, kMaxPlausibleRate_rad_s, rate95));
     }
     for (int sensor = 0; sensor < 2; ++sensor) {
       for (std::size_t axis = 0; axis < 3; ++axis) {
@@ -158,10 +162,11 @@ Expected<void, std::string> check_recording(const io::Recording& rec) {
           }
         }
         if (at_peak >= kSaturationMinSamples) {
-          return make_unexpected(fmt("IMU %c %s_%c: saturated, %zu samples at %.4g %s (first at t %.3f s): the "
-                                     "sensor's range clipped the movement; record again with a larger range",
-                                     imu, sensor == 0 ? "acc" : "gyr", "xyz"[axis], at_peak, peak,
-                                     sensor == 0 ? "m/s^2" : "rad/s", rec.t_s[first]));
+          return make_unexpected(
+              fmt("IMU %c %s_%c: saturated, %zu samples at %.4g %s (first at t %.3f s): the "
+                  "sensor's range clipped the movement; record again with a larger range",
+                  imu, sensor == 0 ? "acc" : "gyr", "xyz"[axis], at_peak, peak, sensor == 0 ? "m/s^2" : "rad/s",
+                  rec.t_s[first]));
         }
       }
     }

@@ -8,6 +8,7 @@
 
 #include "legcal/host/calibration.hpp"
 #include "legcal/host/fuse.hpp"
+#include "legcal/host/smoother.hpp"
 
 namespace legcal::host {
 
@@ -63,19 +64,30 @@ Expected<FrameWindow<S>, std::string> to_frames(const io::Recording& rec) {
 
 template <typename S>
 Expected<PipelineResult<S>, std::string> run_pipeline(const io::Recording& rec, const PipelineOptions<S>& options) {
-  const bool fuse = options.fuse_missing_orientation &&
-                    rec.has_imu == std::array<bool, io::kImuCount>{true, true, true} &&
-                    rec.has_quat == std::array<bool, io::kImuCount>{} &&
-                    rec.has_mag == std::array<bool, io::kImuCount>{true, true, true};
+  const bool all_imus = rec.has_imu == std::array<bool, io::kImuCount>{true, true, true};
+  const bool all_quat = rec.has_quat == std::array<bool, io::kImuCount>{true, true, true};
+  const bool no_quat = rec.has_quat == std::array<bool, io::kImuCount>{};
+  const bool all_mag = rec.has_mag == std::array<bool, io::kImuCount>{true, true, true};
+  // 6D smoothing relates the IMUs' headings only through the recording's own orientations.
+  const bool smooth =
+      all_imus &&
+      ((options.orientation == OrientationSource::kSmoothed && (all_mag || all_quat)) ||
+       (options.orientation == OrientationSource::kAuto && no_quat && all_mag && options.fuse_missing_orientation));
   io::Recording fused;
-  if (fuse) {
+  const char* source = all_quat ? "recording" : "none";
+  std::array<std::size_t, io::kImuCount> disturbed{};
+  if (smooth) {
     fused = rec;
-    const auto report = fuse_recording(&fused, FusionMode::k9d, options.fusion);
+    const auto report = smooth_recording(&fused, params_double(options.fusion));
     if (!report) {
-      return make_unexpected("orientation fusion: " + report.error());
+      return make_unexpected("orientation smoothing: " + report.error());
+    }
+    source = report->mode == FusionMode::k9d ? "smoothed_9d" : "smoothed_6d";
+    for (std::size_t s = 0; s < io::kImuCount; ++s) {
+      disturbed[s] = report->stats[s].mag_disturbed_samples;
     }
   }
-  auto window = to_frames<S>(fuse ? fused : rec);
+  auto window = to_frames<S>(smooth ? fused : rec);
   if (!window) {
     return make_unexpected(window.error());
   }
@@ -90,7 +102,9 @@ Expected<PipelineResult<S>, std::string> run_pipeline(const io::Recording& rec, 
   out.input_rate_hz = window->rate_hz;
   out.solver_rate_hz = options.preprocess.output_rate_hz > S(0) ? options.preprocess.output_rate_hz : window->rate_hz;
   out.input_frames = window->frames.size();
-  out.orientation_fused = fuse;
+  out.orientation_fused = smooth;
+  out.orientation_source = source;
+  out.mag_disturbed_samples = disturbed;
   out.result = calib::calibrate<S>(Span<const KinFrame<S>>(pre.data(), pre.size()), out.solver_rate_hz,
                                    window->has_orientation, options.calib);
   return out;

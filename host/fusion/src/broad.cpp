@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdlib>
 #include <filesystem>
 #include <limits>
 #include <memory>
@@ -191,6 +192,103 @@ std::vector<std::array<double, 4>> run_filter(const BroadTrial& trial, const fus
               static_cast<double>(q.z())};
   }
   return out;
+}
+
+OrientationErrors mean_errors(const std::vector<BroadTrial>& trials, const fusion::Params<float>& params,
+                              FusionMode mode) {
+  OrientationErrors m;
+  for (const BroadTrial& t : trials) {
+    const OrientationErrors e = broad_errors(run_filter(t, params, mode), t.opt_quat_wxyz, t.movement);
+    m.total_deg += e.total_deg;
+    m.heading_deg += e.heading_deg;
+    m.inclination_deg += e.inclination_deg;
+    m.samples += e.samples;
+  }
+  if (!trials.empty()) {
+    const double n = static_cast<double>(trials.size());
+    m.total_deg /= n;
+    m.heading_deg /= n;
+    m.inclination_deg /= n;
+  }
+  return m;
+}
+
+std::vector<TunedParam> tuned_params() {
+  using P = fusion::Params<float>;
+  return {{"tau_acc_s", &P::tau_acc_s, {1.0F, 1.5F, 2.0F, 3.0F, 4.5F, 6.0F}},
+          {"tau_mag_s", &P::tau_mag_s, {3.0F, 5.0F, 9.0F, 15.0F, 25.0F}},
+          {"bias_sigma_motion_deg_s", &P::bias_sigma_motion_deg_s, {0.02F, 0.05F, 0.1F, 0.2F}},
+          {"bias_motion_acc_th_mps2", &P::bias_motion_acc_th_mps2, {0.5F, 1.0F, 2.0F, 4.0F, 1000.0F}},
+          {"mag_norm_th", &P::mag_norm_th, {0.05F, 0.1F, 0.2F}},
+          {"mag_dip_th_deg", &P::mag_dip_th_deg, {5.0F, 10.0F, 20.0F}}};
+}
+
+bool set_param(fusion::Params<float>* p, const std::string& assignment) {
+  using P = fusion::Params<float>;
+  const std::pair<const char*, float P::*> fields[] = {{"tau_acc_s", &P::tau_acc_s},
+                                                       {"tau_mag_s", &P::tau_mag_s},
+                                                       {"bias_sigma_motion_deg_s", &P::bias_sigma_motion_deg_s},
+                                                       {"bias_sigma_rest_deg_s", &P::bias_sigma_rest_deg_s},
+                                                       {"bias_motion_acc_th_mps2", &P::bias_motion_acc_th_mps2},
+                                                       {"bias_motion_gyr_th_deg_s", &P::bias_motion_gyr_th_deg_s},
+                                                       {"rest_th_gyr_deg_s", &P::rest_th_gyr_deg_s},
+                                                       {"rest_th_acc_mps2", &P::rest_th_acc_mps2},
+                                                       {"rest_min_time_s", &P::rest_min_time_s},
+                                                       {"mag_norm_th", &P::mag_norm_th},
+                                                       {"mag_dip_th_deg", &P::mag_dip_th_deg},
+                                                       {"mag_new_time_s", &P::mag_new_time_s},
+                                                       {"mag_new_first_time_s", &P::mag_new_first_time_s}};
+  const auto eq = assignment.find('=');
+  if (eq == std::string::npos) {
+    return false;
+  }
+  const std::string name = assignment.substr(0, eq);
+  char* end = nullptr;
+  const float v = std::strtof(assignment.c_str() + eq + 1, &end);
+  if (end == assignment.c_str() + eq + 1 || *end != '\0' || !std::isfinite(v)) {
+    return false;
+  }
+  for (const auto& [n, f] : fields) {
+    if (name == n) {
+      p->*f = v;
+      return true;
+    }
+  }
+  return false;
+}
+
+fusion::Params<float> tune_on(const std::vector<BroadTrial>& trials, const fusion::Params<float>& start, int sweeps) {
+  const std::vector<TunedParam> tp = tuned_params();
+  fusion::Params<float> p = start;
+  for (const TunedParam& t : tp) {
+    p.*t.field = t.grid[t.grid.size() / 2];
+  }
+  double best = mean_errors(trials, p, FusionMode::k9d).total_deg;
+  for (int sweep = 0; sweep < sweeps; ++sweep) {
+    bool improved = false;
+    for (const TunedParam& t : tp) {
+      const float current = p.*t.field;
+      float chosen = current;
+      for (const float v : t.grid) {
+        if (v == current) {
+          continue;
+        }
+        fusion::Params<float> q = p;
+        q.*t.field = v;
+        const double e = mean_errors(trials, q, FusionMode::k9d).total_deg;
+        if (e < best - 1e-4) {
+          best = e;
+          chosen = v;
+          improved = true;
+        }
+      }
+      p.*t.field = chosen;
+    }
+    if (!improved) {
+      break;
+    }
+  }
+  return p;
 }
 
 }  // namespace legcal::host

@@ -697,8 +697,11 @@ void Session::on_sample_locked(const proto::SampleFrame& s, std::uint64_t now_us
   for (std::size_t i = 0; i < proto::kImuCount; ++i) {
     const proto::ImuSample& m = s.imu[i];
     const std::uint8_t caps = info_->imu_caps[i];
+    // The hub's quaternions matter only when the pipeline uses them: with the smoother, a sample whose filter is
+    // not (yet, or after a restart) valid is still a good raw sample.
+    const bool needs_hub_quat = config_.pipeline.orientation != host::OrientationSource::kSmoothed;
     usable = usable && (m.flags & proto::kImuPresent) != 0 &&
-             ((caps & proto::kCapQuat) == 0 || (m.flags & proto::kImuFusionValid) != 0);
+             (!needs_hub_quat || (caps & proto::kCapQuat) == 0 || (m.flags & proto::kImuFusionValid) != 0);
     io::ImuRow& r = row[i];
     for (std::size_t k = 0; k < 3; ++k) {
       r.acc_mps2[k] = m.acc_mps2[k];

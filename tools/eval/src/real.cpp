@@ -215,7 +215,7 @@ json calibrate_window(const io::Recording& rec, const std::string& method, doubl
   const calib::CalibResult<double>& r = res->result;
   j["status"] = calib::to_string(r.status);
   j["solver_status"] = solver::to_string(r.solver_status);
-  j["orientation_source"] = res->orientation_fused ? "fusion_9d" : (rec.has_quat[0] ? "recording" : "none");
+  j["orientation_source"] = res->orientation_source;
   j["l_mA"] = vec_json(r.lever.l_ma_m);
   j["l_mB"] = vec_json(r.lever.l_mb_m);
   j["l_nB"] = vec_json(r.lever.l_nb_m);

@@ -60,11 +60,18 @@ struct Params {
   S bias_sigma_motion_deg_s = S(0.05);   ///< noise of the inclination correction rate averaged over tau_acc_s
   S bias_sigma_rest_deg_s = S(0.03);     ///< measurement noise of the rest update (low-passed gyro)
   S bias_clip_deg_s = S(2);              ///< bias estimate is clamped to +-this per axis
+  /// In-motion bias updates are down-weighted by how far |acc| is from g: the noise of the correction rate grows
+  /// by (1 + d / th^2), d the low-passed (|acc| - g)^2 (rest_filter_tau_s). On gait the shank's periodic
+  /// acceleration otherwise leaks into the correction rate in step with the regressor and pulls the bias.
+  S bias_motion_acc_th_mps2 = S(2);
+  /// ... and by the rotation rate: a further factor (1 + |w|^2 / th^2), |w| low-passed the same way.
+  S bias_motion_gyr_th_deg_s = S(1000);
 
   S rest_filter_tau_s = S(0.5);  ///< low-pass of gyro/acc and of their squared deviations for rest detection
   S rest_th_gyr_deg_s = S(2);    ///< rest if gyro deviation and gyro mean are below this ...
   S rest_th_acc_mps2 = S(0.5);   ///< ... and the acc deviation is below this ...
-  S rest_min_time_s = S(1.5);    ///< ... for at least this long
+  S rest_min_time_s = S(1.5);    ///< ... for at least this long; the rest update then uses only samples inside
+                                 ///< the confirmed block (its own mean restarts when rest is confirmed)
 
   S mag_filter_tau_s = S(0.05);      ///< low-pass of field norm and dip before comparing them with the reference
   S mag_norm_th = S(0.1);            ///< disturbed if |norm - ref| > this fraction of the reference norm ...
@@ -97,10 +104,16 @@ struct State {
 
   Vec3<S> bias_rad_s = Vec3<S>::Zero();
   Mat3<S> bias_p = Mat3<S>::Zero();  ///< bias covariance, (rad/s)^2
+  S motion_acc_dev2 = S(0);          ///< low-passed (|acc| - g)^2, (m/s^2)^2: weight of the in-motion bias update
+  S motion_gyr2 = S(0);              ///< low-passed |gyr|^2, (rad/s)^2: the same
+
+  bool started = false;  ///< false at start: the first sample defines the first instant (no rotation before it)
 
   Vec3<S> rest_gyr_lp = Vec3<S>::Zero();
   Vec3<S> rest_acc_lp = Vec3<S>::Zero();
-  S rest_gyr_dev2 = S(0);  ///< low-passed squared deviations, (rad/s)^2 and (m/s^2)^2
+  Vec3<S> rest_gyr_mean = Vec3<S>::Zero();  ///< mean gyro of the confirmed rest block so far
+  std::uint32_t rest_count = 0;             ///< samples in it
+  S rest_gyr_dev2 = S(0);                   ///< low-passed squared deviations, (rad/s)^2 and (m/s^2)^2
   S rest_acc_dev2 = S(0);
   S rest_time_s = S(0);
   bool rest = false;
@@ -141,6 +154,8 @@ class OrientationFilter {
                            params.bias_sigma_motion_deg_s,
                            params.bias_sigma_rest_deg_s,
                            params.bias_clip_deg_s,
+                           params.bias_motion_acc_th_mps2,
+                           params.bias_motion_gyr_th_deg_s,
                            params.rest_filter_tau_s,
                            params.rest_th_gyr_deg_s,
                            params.rest_th_acc_mps2,
@@ -192,6 +207,8 @@ class OrientationFilter {
     f.rest_th_acc2_ = square(params.rest_th_acc_mps2);
     f.mag_dip_th_rad_ = deg(params.mag_dip_th_deg);
     f.mag_new_min_gyr_rad_s_ = deg(params.mag_new_min_gyr_deg_s);
+    f.inv_motion_acc_th2_ = S(1) / square(params.bias_motion_acc_th_mps2);
+    f.inv_motion_gyr_th2_ = S(1) / square(deg(params.bias_motion_gyr_th_deg_s));
     f.reset();
     return f;
   }
@@ -209,10 +226,13 @@ class OrientationFilter {
       return make_unexpected(FusionError::kNonFiniteInput);
     }
     update_rest(gyr_rad_s, acc_mps2);
-    // acc and gyro of one sample are taken at the same instant: the acc is compared with the orientation at that
-    // instant, then the gyro carries it to the next one. The output is the orientation at the end of the interval.
-    correct_inclination(acc_mps2);
+    // acc and gyro of one sample belong to the instant t_k. A MEMS rate sample is the mean over the interval
+    // before it (its digital low-pass), so it carries the orientation from t_(k-1) to t_k; then the acc is compared
+    // with the orientation at its own instant (not with the one a period earlier, which on a shank turning at
+    // 5 rad/s is 3 deg off). The output is the orientation at t_k. (On BROAD, the rate's mean with the previous
+    // sample fits worse: inclination 0.87 against 0.71 deg.)
     integrate_gyro(gyr_rad_s);
+    correct_inclination(acc_mps2);
     if (state_.elapsed_s < params_.valid_after_s) {
       state_.elapsed_s += dt_s_;  // only compared with valid_after_s; a float that kept growing would stall
     }
@@ -295,7 +315,14 @@ class OrientationFilter {
   }
 
   void integrate_gyro(const Vec3<S>& gyr_rad_s) noexcept {
-    const Vec3<S> w = gyr_rad_s - state_.bias_rad_s;
+    State<S>& s = state_;
+    const S g2 = gyr_rad_s.squaredNorm();
+    s.motion_gyr2 += a_rest_ * (g2 - s.motion_gyr2);
+    if (!s.started) {
+      s.started = true;
+      return;  // the first sample's instant is where the orientation starts
+    }
+    const Vec3<S> w = gyr_rad_s - s.bias_rad_s;
     const S angle = w.norm() * dt_s_;
     if (angle > S(0)) {
       const S h = angle / S(2);
@@ -312,6 +339,10 @@ class OrientationFilter {
     State<S>& s = state_;
     const Mat3<S> r_is = s.q_is.toRotationMatrix();
     const Vec3<S> acc_i = r_is * acc_mps2;
+    if (s.acc_count > 0) {
+      const S dev = acc_mps2.norm() - s.acc_i_lp.norm();
+      s.motion_acc_dev2 += a_rest_ * (dev * dev - s.motion_acc_dev2);
+    }
     const Vec3<S> rb_i = r_is * s.bias_rad_s;
     s.acc_count = saturating_increment(s.acc_count);
     if (s.acc_count <= startup_samples_) {
@@ -359,8 +390,10 @@ class OrientationFilter {
     const Eigen::Matrix<S, 2, 1> z = (r_ei * s.rb_i_lp - corr_rate_e).template head<2>();
     const Eigen::Matrix<S, 3, 2> ph = s.bias_p * h.transpose();
     Eigen::Matrix<S, 2, 2> sm = h * ph;
-    sm(0, 0) += r_motion_;
-    sm(1, 1) += r_motion_;
+    const S r =
+        r_motion_ * (S(1) + s.motion_acc_dev2 * inv_motion_acc_th2_) * (S(1) + s.motion_gyr2 * inv_motion_gyr_th2_);
+    sm(0, 0) += r;
+    sm(1, 1) += r;
     const S det = sm(0, 0) * sm(1, 1) - sm(0, 1) * sm(1, 0);
     if (!(det > S(0))) {
       return;
@@ -377,9 +410,10 @@ class OrientationFilter {
   void update_bias_rest() noexcept {
     State<S>& s = state_;
     Mat3<S> sm = s.bias_p;
-    sm.diagonal().array() += r_rest_;
+    // A block mean of n samples is as noisy as one sample over n, plus the floor r_rest (what stays correlated).
+    sm.diagonal().array() += r_rest_ + s.rest_gyr_dev2 / (S(3) * static_cast<S>(s.rest_count));
     const Mat3<S> k = s.bias_p * sm.inverse();
-    s.bias_rad_s += k * (s.rest_gyr_lp - s.bias_rad_s);
+    s.bias_rad_s += k * (s.rest_gyr_mean - s.bias_rad_s);
     s.bias_p -= k * s.bias_p;
     finish_bias_update();
   }
@@ -430,9 +464,15 @@ class OrientationFilter {
     } else {
       s.rest_time_s = S(0);
       s.rest = false;
+      s.rest_count = 0;
     }
-    if (s.rest && params_.rest_bias_estimation) {
-      update_bias_rest();
+    if (s.rest) {
+      // The low-pass still remembers the motion before the block; the block's own running mean does not.
+      s.rest_count = saturating_increment(s.rest_count);
+      s.rest_gyr_mean += (gyr_rad_s - s.rest_gyr_mean) / static_cast<S>(s.rest_count);
+      if (params_.rest_bias_estimation) {
+        update_bias_rest();
+      }
     }
   }
 
@@ -556,6 +596,8 @@ class OrientationFilter {
   S rest_th_acc2_ = S(0);
   S mag_dip_th_rad_ = S(0);
   S mag_new_min_gyr_rad_s_ = S(0);
+  S inv_motion_acc_th2_ = S(0);
+  S inv_motion_gyr_th2_ = S(0);
 };
 
 }  // namespace legcal::fusion

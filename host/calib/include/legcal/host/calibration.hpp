@@ -1,6 +1,8 @@
 // Host-side calibration: turns a CSV recording into the common/ pipeline's input, runs it, and reports.
 #pragma once
 
+#include <array>
+#include <cstdint>
 #include <string>
 #include <vector>
 
@@ -28,15 +30,29 @@ inline constexpr std::size_t kMaxWindowSamples = 720000;
 
 /// What the pipeline refuses before it filters anything, each with a message naming the IMU, the sample and the
 /// fix: a window that is empty or too long, time that does not increase, NaN or Inf, acceleration that is not in
-/// m/s^2 (median |acc| below 0.5 g, at rest if the IMU rests, else over the window: in g it is about 1; or above 10 g), rate that looks like deg/s (beyond any MEMS range in
-/// rad/s), and saturated samples (three or more at an axis' extreme, that extreme a sensor range or the wire's limit:
-/// the range clipped the movement, and a clipped window biases the lever arms).
+/// m/s^2 (median |acc| below 0.5 g, at rest if the IMU rests, else over the window: in g it is about 1; or above 10 g),
+/// rate that looks like deg/s (beyond any MEMS range in rad/s), and saturated samples (three or more at an axis'
+/// extreme, that extreme a sensor range or the wire's limit: the range clipped the movement, and a clipped window
+/// biases the lever arms).
 [[nodiscard]] Expected<void, std::string> check_recording(const io::Recording& rec);
 
-/// check_recording, then checks that A, B and C are all present and the sampling is uniform enough for fixed-step filters
-/// (every step within 25 % of the median), then converts to frames (alpha not yet computed).
+/// check_recording, then checks that A, B and C are all present and the sampling is uniform enough for fixed-step
+/// filters (every step within 25 % of the median), then converts to frames (alpha not yet computed).
 template <typename S>
 [[nodiscard]] Expected<FrameWindow<S>, std::string> to_frames(const io::Recording& rec);
+
+/// Where the pipeline's orientations come from.
+enum class OrientationSource : std::uint8_t {
+  /// The recording's quaternion columns when it has them (an optical system, a simulator's truth, another
+  /// filter); without them the window smoother from its raw data, 9D when A, B and C have magnetometer columns.
+  kAuto,
+  kRecording,  ///< the recording's quaternion columns only (none: the methods that need orientations cannot run)
+  /// The window smoother (host/fusion) from raw gyro, accelerometer and magnetometer, whatever the recording holds:
+  /// a hub's stream, whose quaternions come from its causal filter. 9D with a field on A, B and C; otherwise 6D,
+  /// the heading of each IMU then taken from the recording's quaternions (their mean offset over the window).
+  kSmoothed,
+};
+[[nodiscard]] const char* to_string(OrientationSource s) noexcept;
 
 template <typename S>
 struct PipelineOptions {
@@ -47,6 +63,7 @@ struct PipelineOptions {
   /// would start at its own zero, and relative orientations would be wrong by those offsets.
   bool fuse_missing_orientation = true;
   fusion::Params<float> fusion;
+  OrientationSource orientation = OrientationSource::kAuto;
 };
 
 template <typename S>
@@ -55,7 +72,11 @@ struct PipelineResult {
   S input_rate_hz = S(0);
   S solver_rate_hz = S(0);
   std::size_t input_frames = 0;
-  bool orientation_fused = false;  ///< orientations came from fuse_recording, not from the recording
+  bool orientation_fused = false;  ///< orientations came from fuse_recording or the smoother, not from the recording
+  /// "recording", "smoothed_9d", "smoothed_6d" (headings from the recording), "none"
+  const char* orientation_source = "recording";
+  /// Smoothed windows: samples per IMU the smoother saw as magnetically disturbed (9D)
+  std::array<std::size_t, io::kImuCount> mag_disturbed_samples{};
 };
 
 /// to_frames + preprocess + calibrate. Errors are input problems; a solved-but-not-ok calibration is a result.

@@ -49,4 +49,27 @@ enum class FusionMode { k6d, k9d };
 [[nodiscard]] std::vector<std::array<double, 4>> run_filter(const BroadTrial& trial,
                                                             const fusion::Params<float>& params, FusionMode mode);
 
+/// Mean over trials of the 9D errors with these parameters.
+[[nodiscard]] OrientationErrors mean_errors(const std::vector<BroadTrial>& trials, const fusion::Params<float>& params,
+                                            FusionMode mode);
+
+/// One tunable parameter: its name, where it lives in Params, and the grid it is searched over.
+struct TunedParam {
+  const char* name;
+  float fusion::Params<float>::*field;
+  std::vector<float> grid;
+};
+
+/// The parameters a fold tunes and their grids (round values spanning each one's plausible range).
+[[nodiscard]] std::vector<TunedParam> tuned_params();
+
+/// Sets one float parameter from "name=value" (the Params field name); false if unknown or not a number.
+[[nodiscard]] bool set_param(fusion::Params<float>* p, const std::string& assignment);
+
+/// Coordinate search of tuned_params() over their grids, minimising the mean 9D total error over `trials`.
+/// Starts from `start` with every tuned parameter at its grid's middle value (not at the defaults, which were
+/// chosen on these trials), sweeps until no value improves or `sweeps` passes are done.
+[[nodiscard]] fusion::Params<float> tune_on(const std::vector<BroadTrial>& trials, const fusion::Params<float>& start,
+                                            int sweeps);
+
 }  // namespace legcal::host

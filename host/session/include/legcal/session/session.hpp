@@ -44,7 +44,13 @@ struct SessionConfig {
   std::uint32_t time_sync_interval_ms = 1000;
   std::uint32_t max_interpolated_gap = 5;  ///< lost samples filled by interpolation; a longer gap restarts the window
   std::size_t history_limit = 50;          ///< history entries kept per device
-  host::PipelineOptions<double> pipeline{};
+  /// The hub streams raw gyro, accelerometer and magnetometer with every sample: the window's orientations come
+  /// from the host smoother, not from the hub's causal filter (its drift on gait biases the lever arms).
+  host::PipelineOptions<double> pipeline = [] {
+    host::PipelineOptions<double> o;
+    o.orientation = host::OrientationSource::kSmoothed;
+    return o;
+  }();
 };
 
 /// The solver behind a session: run_pipeline on a worker thread in the daemon, a canned answer in unit tests.
