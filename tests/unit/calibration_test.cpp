@@ -133,6 +133,35 @@ TEST_F(NoiseFree, SeelNeedsNoOrientationButRelativeDoes) {
   EXPECT_EQ(rel->result.status, calib::CalibStatus::kNeedsOrientation);
 }
 
+TEST_F(NoiseFree, SmoothedOrientationsReplaceTheRecordingsOnRequest9DAnd6D) {
+  // The thigh's recorded orientation tilted 10 deg: used as given it biases the relative method; smoothed from the
+  // raw data (9D) the recording's orientations are not read at all, and without mag (6D) only their heading is.
+  io::Recording rec = out_->rec;
+  const Quat<double> wrong(Eigen::AngleAxisd(10.0 / 57.29577951308232, Vec3<double>(1.0, 1.0, 0.0).normalized()));
+  for (auto& row : rec.rows) {
+    auto& r = row[1];
+    const Quat<double> q = wrong * Quat<double>(r.quat_wxyz[0], r.quat_wxyz[1], r.quat_wxyz[2], r.quat_wxyz[3]);
+    r.quat_wxyz = {q.w(), q.x(), q.y(), q.z()};
+  }
+  auto o = five_point<double>(Method::kRelative);
+  o.orientation = host::OrientationSource::kRecording;
+  const auto given = host::run_pipeline<double>(rec, o);
+  ASSERT_TRUE(given.has_value()) << given.error();
+  EXPECT_STREQ(given->orientation_source, "recording");
+  o.orientation = host::OrientationSource::kSmoothed;
+  const auto smoothed = host::run_pipeline<double>(rec, o);
+  ASSERT_TRUE(smoothed.has_value()) << smoothed.error();
+  EXPECT_STREQ(smoothed->orientation_source, "smoothed_9d");
+  EXPECT_TRUE(smoothed->result.ok()) << calib::to_string(smoothed->result.status);
+  EXPECT_LT(errors(smoothed->result, out_->truth).hip_m, 0.5 * errors(given->result, out_->truth).hip_m);
+  EXPECT_LT(errors(smoothed->result, out_->truth).hip_m, 0.01);
+  rec.has_mag = {false, false, false};
+  const auto six = host::run_pipeline<double>(rec, o);
+  ASSERT_TRUE(six.has_value()) << six.error();
+  EXPECT_STREQ(six->orientation_source, "smoothed_6d");
+  EXPECT_TRUE(six->result.lever.stacked().allFinite());
+}
+
 TEST_F(NoiseFree, RelativeRunsOnFusedOrientationsWhenTheRecordingHasNone) {
   io::Recording rec = out_->rec;
   rec.has_quat = {false, false, false};

@@ -46,9 +46,10 @@ void split_error(const Quat<double>& est, const Quat<double>& ref, double* headi
   *incl_deg = 2.0 * std::acos(std::min(std::sqrt(w * w + z * z), 1.0)) * kDeg;
 }
 
-/// Sensor samples along a known motion: the truth q_GS(t) starts at q0 and is integrated with fine substeps from
-/// w(t) (sensor frame). Sample k is the state at t_k, and its gyro the rate held over [t_k, t_k+1]: the filter's
-/// output after sample k is then compared with the truth at t_k+1.
+/// Sensor samples along a known motion: the truth q_GS(t) starts at q0 and is integrated from w(t) (sensor
+/// frame). Sample k's gyro is the rate held over [t_k-1, t_k] (a MEMS rate sample is the mean over the interval
+/// before it; the first sample has none), its acc and field those at t_k: the filter's output after sample k is
+/// compared with the truth at t_k (q_next, the orientation after this step).
 struct Synth {
   double rate_hz = 200.0;
   Quat<double> q = Quat<double>::Identity();
@@ -57,6 +58,7 @@ struct Synth {
   double acc_noise_mps2 = 0.0;
   std::function<Vec3<double>(double)> extra_field_enu_ut = [](double) -> Vec3<double> { return Vec3<double>::Zero(); };
   std::mt19937 rng{7};
+  bool first = true;
 
   struct Sample {
     Vec3<float> gyr, acc, mag;
@@ -67,16 +69,17 @@ struct Synth {
     std::normal_distribution<double> n(0.0, 1.0);
     auto noise = [&](double s) -> Vec3<double> { return Vec3<double>(n(rng), n(rng), n(rng)) * s; };
     Sample out;
+    const double dt = 1.0 / rate_hz;
+    const double angle = w_rad_s.norm() * dt;
+    if (angle > 0.0 && !first) {
+      q = (q * Quat<double>(Eigen::AngleAxisd(angle, w_rad_s.normalized()))).normalized();
+    }
+    first = false;
     const Vec3<double> acc = q.conjugate() * kGravityUp;
     const Vec3<double> mag = q.conjugate() * (kEarthFieldEnu + extra_field_enu_ut(t));
     out.acc = (acc + noise(acc_noise_mps2)).cast<float>();
     out.mag = mag.cast<float>();
     out.gyr = (w_rad_s + bias_rad_s + noise(gyr_noise_rad_s)).cast<float>();
-    const double dt = 1.0 / rate_hz;
-    const double angle = w_rad_s.norm() * dt;
-    if (angle > 0.0) {
-      q = (q * Quat<double>(Eigen::AngleAxisd(angle, w_rad_s.normalized()))).normalized();
-    }
     out.q_next = q;
     return out;
   }

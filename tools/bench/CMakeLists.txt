@@ -24,3 +24,7 @@ target_link_libraries(legcal_daemon_bench PRIVATE legcal_daemon_core legcal_fake
 # on simulated walking and running against the truth.
 add_executable(legcal_fusion_gait_bench fusion_gait_bench.cpp)
 target_link_libraries(legcal_fusion_gait_bench PRIVATE legcal_host_fusion legcal_sim CLI11::CLI11 legcal_warnings)
+
+# legcal_fusion_bench: the filter's cost per update and the host smoother + solve on a 30 s window (Google Benchmark).
+add_executable(legcal_fusion_bench fusion_bench.cpp)
+target_link_libraries(legcal_fusion_bench PRIVATE legcal_host_calib legcal_sim benchmark::benchmark legcal_warnings)

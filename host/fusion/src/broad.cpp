@@ -263,7 +263,13 @@ fusion::Params<float> tune_on(const std::vector<BroadTrial>& trials, const fusio
   for (const TunedParam& t : tp) {
     p.*t.field = t.grid[t.grid.size() / 2];
   }
-  double best = mean_errors(trials, p, FusionMode::k9d).total_deg;
+  // Both targets count: the total error (mostly heading) and the inclination, which a fit to the total alone
+  // gives away for a little heading.
+  auto objective = [&trials](const fusion::Params<float>& q) {
+    const OrientationErrors e = mean_errors(trials, q, FusionMode::k9d);
+    return e.total_deg + e.inclination_deg;
+  };
+  double best = objective(p);
   for (int sweep = 0; sweep < sweeps; ++sweep) {
     bool improved = false;
     for (const TunedParam& t : tp) {
@@ -275,7 +281,7 @@ fusion::Params<float> tune_on(const std::vector<BroadTrial>& trials, const fusio
         }
         fusion::Params<float> q = p;
         q.*t.field = v;
-        const double e = mean_errors(trials, q, FusionMode::k9d).total_deg;
+        const double e = objective(q);
         if (e < best - 1e-4) {
           best = e;
           chosen = v;

@@ -66,7 +66,8 @@ struct TunedParam {
 /// Sets one float parameter from "name=value" (the Params field name); false if unknown or not a number.
 [[nodiscard]] bool set_param(fusion::Params<float>* p, const std::string& assignment);
 
-/// Coordinate search of tuned_params() over their grids, minimising the mean 9D total error over `trials`.
+/// Coordinate search of tuned_params() over their grids, minimising the mean 9D total plus inclination
+/// error over `trials`.
 /// Starts from `start` with every tuned parameter at its grid's middle value (not at the defaults, which were
 /// chosen on these trials), sweeps until no value improves or `sweeps` passes are done.
 [[nodiscard]] fusion::Params<float> tune_on(const std::vector<BroadTrial>& trials, const fusion::Params<float>& start,
