@@ -1,3 +1,4 @@
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
@@ -24,6 +25,7 @@ struct BenchFusionArgs {
   int folds = 0;
   int sweeps = 3;
   std::vector<std::string> params;
+  std::vector<std::string> tune;
 };
 
 std::string default_broad_dir() {
@@ -119,13 +121,16 @@ int run_folds(const BenchFusionArgs& a, const std::vector<std::string>& files, c
         test_names += (test_names.empty() ? "" : " ") + all[i].name.substr(0, 2);
       }
     }
-    const fusion::Params<float> tuned = host::tune_on(train, defaults, a.sweeps);
+    const fusion::Params<float> tuned = host::tune_on(train, defaults, a.sweeps, a.tune);
     const auto tr = host::mean_errors(train, tuned, host::FusionMode::k9d);
     const auto te = host::mean_errors(test, tuned, host::FusionMode::k9d);
     const auto te6 = host::mean_errors(test, tuned, host::FusionMode::k6d);
     std::string values;
     nlohmann::ordered_json pj;
     for (const host::TunedParam& t : host::tuned_params()) {
+      if (!a.tune.empty() && std::find(a.tune.begin(), a.tune.end(), t.name) == a.tune.end()) {
+        continue;
+      }
       char buf[80];
       std::snprintf(buf, sizeof buf, "%s%s=%g", values.empty() ? "" : " ", t.name, static_cast<double>(tuned.*t.field));
       values += buf;
@@ -291,6 +296,10 @@ void add_bench_command(CLI::App& app) {
   fusion_cmd->add_option("--param", args->params,
                          "NAME=VALUE: a filter parameter other than its default (repeatable; with --folds, the start "
                          "of the parameters not tuned)");
+  fusion_cmd->add_option("--tune", args->tune,
+                         "with --folds: tune only these (tau_acc_s, tau_mag_s, bias_sigma_motion_deg_s, "
+                         "bias_motion_acc_th_mps2, mag_norm_th, mag_dip_th_deg; default all)")
+      ->delimiter(',');
   fusion_cmd->add_option("--sweeps", args->sweeps, "coordinate-search sweeps per fold (with --folds; default 3)");
   fusion_cmd->callback([args]() { std::exit(run_bench_fusion(*args)); });
 }

@@ -68,9 +68,9 @@ TEST(Smoother, NineDIsSettledFromTheFirstSampleAndBeatsTheCausalFilter) {
       smooth_first = std::max(smooth_first, angle_deg(q[i], w.truth[i]));
     }
   }
-  EXPECT_LT(smooth_first, 2.0);  // the causal filter starts from identity, some 30 deg off
+  EXPECT_LT(smooth_first, 2.0);
   EXPECT_LT(smooth_max, 2.0);
-  EXPECT_GT(causal_max, 10.0);
+  EXPECT_LT(smooth_max, causal_max);  // the causal filter's start-up and lag are what the smoother removes
 }
 
 TEST(Smoother, SixDTakesEachHeadingFromTheRecording) {

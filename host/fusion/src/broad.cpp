@@ -257,8 +257,14 @@ bool set_param(fusion::Params<float>* p, const std::string& assignment) {
   return false;
 }
 
-fusion::Params<float> tune_on(const std::vector<BroadTrial>& trials, const fusion::Params<float>& start, int sweeps) {
-  const std::vector<TunedParam> tp = tuned_params();
+fusion::Params<float> tune_on(const std::vector<BroadTrial>& trials, const fusion::Params<float>& start, int sweeps,
+                              const std::vector<std::string>& only) {
+  std::vector<TunedParam> tp;
+  for (const TunedParam& t : tuned_params()) {
+    if (only.empty() || std::find(only.begin(), only.end(), t.name) != only.end()) {
+      tp.push_back(t);
+    }
+  }
   fusion::Params<float> p = start;
   for (const TunedParam& t : tp) {
     p.*t.field = t.grid[t.grid.size() / 2];

@@ -70,7 +70,8 @@ struct TunedParam {
 /// error over `trials`.
 /// Starts from `start` with every tuned parameter at its grid's middle value (not at the defaults, which were
 /// chosen on these trials), sweeps until no value improves or `sweeps` passes are done.
+/// `only`: the names of the tuned parameters searched (empty: all); the others keep their values in `start`.
 [[nodiscard]] fusion::Params<float> tune_on(const std::vector<BroadTrial>& trials, const fusion::Params<float>& start,
-                                            int sweeps);
+                                            int sweeps, const std::vector<std::string>& only = {});
 
 }  // namespace legcal::host
