@@ -231,6 +231,42 @@ TEST_F(SessionTest, ShortGapIsInterpolatedLongGapRestartsWindow) {
   EXPECT_EQ(op["frames"], 10);
 }
 
+TEST_F(SessionTest, AHubFilterRestartKeepsTheWindowWhenThePipelineSmooths) {
+  // The default pipeline smooths from raw data: samples whose hub filter is not valid (restarted) still count.
+  connect();
+  feed(0, 50);
+  for (std::uint32_t k = 50; k < 80; ++k) {
+    proto::SampleFrame f = sample(k, 10000ULL * k);
+    for (auto& m : f.imu) {
+      m.flags = static_cast<std::uint8_t>(m.flags & ~proto::kImuFusionValid);
+    }
+    session->on_packet(hub_packet(f), now);
+  }
+  feed(80, 10);
+  auto op = session->status()["operation"];
+  EXPECT_EQ(op["frames"], 90);
+  EXPECT_EQ(op["window_restarts"], 0);
+
+  // With the hub's quaternions in use, those samples are a gap, and a long one restarts the window.
+  config.pipeline.orientation = host::OrientationSource::kRecording;
+  auto fake = std::make_unique<FakeSolver>();
+  solver = fake.get();
+  session = std::make_unique<Session>(0x1234, config, std::move(fake), &store);
+  connect();
+  feed(0, 50);
+  for (std::uint32_t k = 50; k < 80; ++k) {
+    proto::SampleFrame f = sample(k, 10000ULL * k);
+    for (auto& m : f.imu) {
+      m.flags = static_cast<std::uint8_t>(m.flags & ~proto::kImuFusionValid);
+    }
+    session->on_packet(hub_packet(f), now);
+  }
+  feed(80, 10);
+  op = session->status()["operation"];
+  EXPECT_EQ(op["window_restarts"], 1);
+  EXPECT_EQ(op["frames"], 10);
+}
+
 TEST_F(SessionTest, TimeJumpRestartsWindowAndDuplicatesAreDropped) {
   connect();
   feed(0, 50);
