@@ -28,12 +28,12 @@ rc=0
 grep -q '"orientation_source": "recording"' "$dir/r1.json" || fail "r1 orientation source"
 "$bin" compare "$dir/r1.json" "$dir/truth.json" | grep -q 'RMSE' || fail "compare printed no RMSE"
 
-# calibrate fuses by itself when the recording has no orientations but has mag.
+# calibrate smooths by itself when the recording has no orientations but has mag.
 rc=0
 "$bin" calibrate --input "$dir/noq.csv" --method relative --json "$dir/r2.json" >"$dir/sum2.txt" || rc=$?
 [ "$rc" -eq 0 ] || [ "$rc" -eq 3 ] || fail "calibrate without orientations exited $rc"
 grep -q '"orientation_source": "smoothed_9d"' "$dir/r2.json" || fail "r2 orientation source"
-grep -q 'computed by the 9D fusion' "$dir/sum2.txt" || fail "summary does not say orientations were fused"
+grep -q 'orientations: smoothed_9d' "$dir/sum2.txt" || fail "summary does not say orientations were smoothed"
 
 # A single-IMU file (only A's columns) is valid input; 6D needs no magnetometer.
 awk -F, 'BEGIN{OFS=","} /^#/ {print; next} !h {for (i=1;i<=NF;i++) if ($i=="t" || $i ~ /^A_(acc|gyr)_/) keep[++n]=i; h=1}
