@@ -296,9 +296,10 @@ void add_bench_command(CLI::App& app) {
   fusion_cmd->add_option("--param", args->params,
                          "NAME=VALUE: a filter parameter other than its default (repeatable; with --folds, the start "
                          "of the parameters not tuned)");
-  fusion_cmd->add_option("--tune", args->tune,
-                         "with --folds: tune only these (tau_acc_s, tau_mag_s, bias_sigma_motion_deg_s, "
-                         "bias_motion_acc_th_mps2, mag_norm_th, mag_dip_th_deg; default all)")
+  fusion_cmd
+      ->add_option("--tune", args->tune,
+                   "with --folds: tune only these (tau_acc_s, tau_mag_s, bias_sigma_motion_deg_s, "
+                   "bias_motion_acc_th_mps2, mag_norm_th, mag_dip_th_deg; default all)")
       ->delimiter(',');
   fusion_cmd->add_option("--sweeps", args->sweeps, "coordinate-search sweeps per fold (with --folds; default 3)");
   fusion_cmd->callback([args]() { std::exit(run_bench_fusion(*args)); });
