@@ -2,12 +2,13 @@
 # Bad input at the CLI's boundary: each spoiled recording gives exit 1, a message that says what is wrong (and,
 # for the CSV reader's cases, the line), and no result file. One good recording is spoiled in each way in turn.
 set -euo pipefail
-bin="$1"
+bin="$1"  # legcal
+lab="$2"  # legcal-lab (simulate, bench)
 dir="$(mktemp -d)"
 trap 'rm -rf "$dir"' EXIT
 fail() { echo "FAIL: $*" >&2; exit 1; }
 
-"$bin" simulate --type 0 --seed 5 --duration 20 --rate 100 --out "$dir/good.csv" --truth "$dir/truth.json" >/dev/null
+"$lab" simulate --type 0 --seed 5 --duration 20 --rate 100 --out "$dir/good.csv" --truth "$dir/truth.json" >/dev/null
 "$bin" calibrate --input "$dir/good.csv" --json "$dir/good.json" --quiet || fail "the unspoiled recording failed"
 
 # spoil NAME PYTHON: writes $dir/NAME.csv from good.csv; PYTHON edits `rows` (lists of strings, header first).
@@ -44,6 +45,10 @@ spoil saturated 'for r in rows[700:705]:
 spoil huge 'first = rows[1]
 rows = rows[:1] + [[str(float(k))] + first[1:] for k in range(1901)]'
 
+# Readable, but not enough for the preprocessing: exit 3, the cause in the JSON's status (checked below).
+spoil too_short 'rows = rows[:301]'
+spoil rate_too_low 'rows = rows[:1] + rows[1::5]'
+
 # name, exit code, text the error must contain
 cases=(
   "nan|1|nan.csv:"
@@ -66,3 +71,33 @@ for c in "${cases[@]}"; do
   echo "$name: exit $rc: $(head -n 1 "$dir/$name.err")"
 done
 echo "bad input: ${#cases[@]} spoiled recordings rejected, no result file written"
+
+# name, status the JSON must carry, text the message must contain
+short_cases=(
+  "too_short|too_short|the preprocessing needs at least"
+  "rate_too_low|rate_too_low|sampled at 20 Hz"
+)
+for c in "${short_cases[@]}"; do
+  IFS='|' read -r name status text <<<"$c"
+  rc=0
+  "$bin" calibrate --input "$dir/$name.csv" --json "$dir/$name.json" >"$dir/$name.out" 2>"$dir/$name.err" || rc=$?
+  [ "$rc" -eq 3 ] || fail "$name: exit $rc, expected 3 ($(cat "$dir/$name.err"))"
+  grep -qF -- "$text" "$dir/$name.err" || fail "$name: message does not say '$text': $(cat "$dir/$name.err")"
+  [ -e "$dir/$name.json" ] || fail "$name: no result file written"
+  grep -qF -- "\"status\": \"$status\"" "$dir/$name.json" || fail "$name: status is not $status"
+  echo "$name: exit $rc: $(head -n 1 "$dir/$name.err")"
+done
+# Orientations that contradict the gyros (B's quaternions conjugated: the other rotation convention) cannot be
+# repaired: the recording is solved without them, exit 3, the JSON written with a status that names the cause.
+spoil conjugated_quat 'for r in rows[1:]:
+    for a in "xyz":
+        r[col["B_quat_" + a]] = repr(-float(r[col["B_quat_" + a]]))'
+rc=0
+"$bin" calibrate --input "$dir/conjugated_quat.csv" --json "$dir/conjugated_quat.json" >"$dir/conjugated_quat.out" \
+  2>&1 || rc=$?
+[ "$rc" -eq 3 ] || fail "conjugated_quat: exit $rc, expected 3 ($(cat "$dir/conjugated_quat.out"))"
+[ -e "$dir/conjugated_quat.json" ] || fail "conjugated_quat: no result file"
+grep -qF '"status": "orientation_contradicts_gyro"' "$dir/conjugated_quat.json" ||
+  fail "conjugated_quat: status does not name the cause: $(grep '"status"' "$dir/conjugated_quat.json")"
+grep -qF '"fallback": "seel-corrected"' "$dir/conjugated_quat.json" || fail "conjugated_quat: no fallback reported"
+echo "conjugated_quat: exit 3, status orientation_contradicts_gyro, JSON written"

@@ -10,8 +10,10 @@
 
 #include "legcal/calib/calibrate.hpp"
 #include "legcal/calib/calibrate_float.hpp"
+#include "legcal/calib/gate.hpp"
 #include "legcal/calib/preprocess.hpp"
 #include "legcal/fusion/fusion.hpp"
+#include "legcal/host/adapt.hpp"
 #include "legcal/io/recording.hpp"
 
 namespace legcal::host {
@@ -58,17 +60,21 @@ template <typename S>
 struct PipelineOptions {
   calib::PreprocessOptions<S> preprocess;
   calib::CalibOptions<S> calib;
+  calib::GateOptions<S> gate;  ///< the per-joint verdict (calib/gate.hpp)
   /// A recording without any quaternion columns but with mag for A, B and C gets its orientations from the hub's
   /// 9D filter (common/fusion), so the orientation-based methods can run. 6D is not used: each IMU's heading
   /// would start at its own zero, and relative orientations would be wrong by those offsets.
   bool fuse_missing_orientation = true;
   fusion::Params<float> fusion;
   OrientationSource orientation = OrientationSource::kAuto;
+  /// The preprocessing chosen from the recording (host/adapt.hpp); preprocess gives the defaults it starts from.
+  AdaptOptions adapt;
 };
 
 template <typename S>
 struct PipelineResult {
   calib::CalibResult<S> result;
+  calib::GateResult<S> gate;  ///< per joint: ok, needs_more_motion, inconsistent or implausible
   S input_rate_hz = S(0);
   S solver_rate_hz = S(0);
   std::size_t input_frames = 0;
@@ -77,6 +83,12 @@ struct PipelineResult {
   const char* orientation_source = "recording";
   /// Smoothed windows: samples per IMU the smoother saw as magnetically disturbed (9D)
   std::array<std::size_t, io::kImuCount> mag_disturbed_samples{};
+  calib::PreprocessOptions<S> preprocess;  ///< what the window was preprocessed with (after the adaptive choice)
+  PreprocessReport preprocessing;          ///< the choices and their criteria
+  /// The window cannot be preprocessed as chosen (too short, too slowly sampled): result.status is not ok and
+  /// the JSON's status names this instead.
+  WindowProblem window_problem = WindowProblem::kNone;
+  std::string window_problem_message;
 };
 
 /// to_frames + preprocess + calibrate. Errors are input problems; a solved-but-not-ok calibration is a result.
@@ -87,6 +99,12 @@ template <typename S>
 /// The result JSON documented in the README ("legcal calibrate").
 [[nodiscard]] nlohmann::ordered_json result_to_json(const PipelineResult<double>& r,
                                                     const PipelineOptions<double>& options);
+
+/// The result JSON's `preprocessing` section.
+[[nodiscard]] nlohmann::ordered_json preprocessing_json(const PreprocessReport& r, const AdaptOptions& o);
+
+/// The gate's verdict per joint, one line each ("  hip  ok (worst 2-sigma 6.1 mm)").
+[[nodiscard]] std::string gate_summary(const calib::GateResult<double>& gate);
 
 /// Human-readable summary (a few lines).
 [[nodiscard]] std::string result_summary(const PipelineResult<double>& r);

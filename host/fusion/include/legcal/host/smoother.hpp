@@ -11,7 +11,7 @@
 #include <vector>
 
 #include "legcal/fusion/fusion.hpp"
-#include "legcal/host/broad.hpp"
+#include "legcal/host/fuse.hpp"
 #include "legcal/io/recording.hpp"
 #include "legcal/util/expected.hpp"
 

@@ -8,15 +8,15 @@
 
 #include <nlohmann/json.hpp>
 
-#include "commands.hpp"
-#include "legcal/host/broad.hpp"
+#include "lab_commands.hpp"
+#include "legcal/datasets/broad.hpp"
 #include "legcal/io/file.hpp"
 
 #ifndef LEGCAL_SOURCE_DIR
 #define LEGCAL_SOURCE_DIR "."
 #endif
 
-namespace legcal::cli {
+namespace legcal::lab {
 namespace {
 
 struct BenchFusionArgs {
@@ -36,7 +36,7 @@ std::string default_broad_dir() {
 }
 
 /// Wall time per update of the float filter alone (inputs converted beforehand, output quaternion taken).
-double ns_per_update(const host::BroadTrial& t, host::FusionMode mode) {
+double ns_per_update(const datasets::BroadTrial& t, host::FusionMode mode) {
   std::vector<Vec3<float>> gyr(t.size());
   std::vector<Vec3<float>> acc(t.size());
   std::vector<Vec3<float>> mag(t.size());
@@ -68,7 +68,7 @@ double ns_per_update(const host::BroadTrial& t, host::FusionMode mode) {
   return std::chrono::duration<double, std::nano>(stop - start).count() / static_cast<double>(t.size());
 }
 
-nlohmann::ordered_json errors_json(const host::OrientationErrors& e) {
+nlohmann::ordered_json errors_json(const datasets::OrientationErrors& e) {
   return nlohmann::ordered_json{
       {"total_deg", e.total_deg}, {"heading_deg", e.heading_deg}, {"inclination_deg", e.inclination_deg}};
 }
@@ -76,9 +76,9 @@ nlohmann::ordered_json errors_json(const host::OrientationErrors& e) {
 /// Cross-validation: trial i (sorted by name) is in fold i mod K; each fold's figures come from parameters tuned
 /// on the other folds' trials only.
 int run_folds(const BenchFusionArgs& a, const std::vector<std::string>& files, const std::string& dir) {
-  std::vector<host::BroadTrial> all;
+  std::vector<datasets::BroadTrial> all;
   for (const std::string& path : files) {
-    auto t = host::read_broad_trial(path);
+    auto t = datasets::read_broad_trial(path);
     if (!t) {
       std::fprintf(stderr, "legcal bench fusion: %s\n", t.error().c_str());
       return 1;
@@ -97,23 +97,23 @@ int run_folds(const BenchFusionArgs& a, const std::vector<std::string>& files, c
       k, k);
   fusion::Params<float> defaults;
   for (const std::string& p : a.params) {
-    if (!host::set_param(&defaults, p)) {
+    if (!datasets::set_param(&defaults, p)) {
       std::fprintf(stderr, "legcal bench fusion: --param expects NAME=VALUE with a Params field, got '%s'\n",
                    p.c_str());
       return 1;
     }
   }
-  const auto d9 = host::mean_errors(all, defaults, host::FusionMode::k9d);
+  const auto d9 = datasets::mean_errors(all, defaults, host::FusionMode::k9d);
   std::printf("default parameters on all %zu trials: 9D total %.2f, heading %.2f, inclination %.2f\n", all.size(),
               d9.total_deg, d9.heading_deg, d9.inclination_deg);
   nlohmann::ordered_json folds = nlohmann::ordered_json::array();
-  host::OrientationErrors held_sum;
-  host::OrientationErrors held6_sum;
+  datasets::OrientationErrors held_sum;
+  datasets::OrientationErrors held6_sum;
   double per_trial_total = 0.0;
   double per_trial_incl = 0.0;
   for (std::size_t f = 0; f < k; ++f) {
-    std::vector<host::BroadTrial> train;
-    std::vector<host::BroadTrial> test;
+    std::vector<datasets::BroadTrial> train;
+    std::vector<datasets::BroadTrial> test;
     std::string test_names;
     for (std::size_t i = 0; i < all.size(); ++i) {
       (i % k == f ? test : train).push_back(all[i]);
@@ -121,13 +121,13 @@ int run_folds(const BenchFusionArgs& a, const std::vector<std::string>& files, c
         test_names += (test_names.empty() ? "" : " ") + all[i].name.substr(0, 2);
       }
     }
-    const fusion::Params<float> tuned = host::tune_on(train, defaults, a.sweeps, a.tune);
-    const auto tr = host::mean_errors(train, tuned, host::FusionMode::k9d);
-    const auto te = host::mean_errors(test, tuned, host::FusionMode::k9d);
-    const auto te6 = host::mean_errors(test, tuned, host::FusionMode::k6d);
+    const fusion::Params<float> tuned = datasets::tune_on(train, defaults, a.sweeps, a.tune);
+    const auto tr = datasets::mean_errors(train, tuned, host::FusionMode::k9d);
+    const auto te = datasets::mean_errors(test, tuned, host::FusionMode::k9d);
+    const auto te6 = datasets::mean_errors(test, tuned, host::FusionMode::k6d);
     std::string values;
     nlohmann::ordered_json pj;
-    for (const host::TunedParam& t : host::tuned_params()) {
+    for (const datasets::TunedParam& t : datasets::tuned_params()) {
       if (!a.tune.empty() && std::find(a.tune.begin(), a.tune.end(), t.name) == a.tune.end()) {
         continue;
       }
@@ -182,9 +182,9 @@ int run_folds(const BenchFusionArgs& a, const std::vector<std::string>& files, c
 
 int run_bench_fusion(const BenchFusionArgs& a) {
   const std::string dir = a.broad.empty() ? default_broad_dir() : a.broad;
-  const auto files = host::list_broad_trials(dir);
+  const auto files = datasets::list_broad_trials(dir);
   if (!files) {
-    std::fprintf(stderr, "legcal bench fusion: %s\n", files.error().c_str());
+    std::fprintf(stderr, "legcal-lab bench fusion: %s\n", files.error().c_str());
     return 1;
   }
   if (a.folds != 0) {
@@ -192,15 +192,15 @@ int run_bench_fusion(const BenchFusionArgs& a) {
   }
   fusion::Params<float> params;
   for (const std::string& p : a.params) {
-    if (!host::set_param(&params, p)) {
+    if (!datasets::set_param(&params, p)) {
       std::fprintf(stderr, "legcal bench fusion: --param expects NAME=VALUE with a Params field, got '%s'\n",
                    p.c_str());
       return 1;
     }
   }
   nlohmann::ordered_json trials = nlohmann::ordered_json::array();
-  host::OrientationErrors sum9;
-  host::OrientationErrors sum6;
+  datasets::OrientationErrors sum9;
+  datasets::OrientationErrors sum6;
   double ns9 = 0.0;
   double ns6 = 0.0;
   std::size_t samples = 0;
@@ -209,15 +209,15 @@ int run_bench_fusion(const BenchFusionArgs& a) {
       "parameter set\n");
   std::printf("%-46s | %7s %7s %7s | %7s %7s %7s\n", "trial", "9D tot", "head", "incl", "6D tot", "head", "incl");
   for (const std::string& path : *files) {
-    const auto trial = host::read_broad_trial(path);
+    const auto trial = datasets::read_broad_trial(path);
     if (!trial) {
-      std::fprintf(stderr, "legcal bench fusion: %s\n", trial.error().c_str());
+      std::fprintf(stderr, "legcal-lab bench fusion: %s\n", trial.error().c_str());
       return 1;
     }
-    const auto e9 = host::broad_errors(host::run_filter(*trial, params, host::FusionMode::k9d), trial->opt_quat_wxyz,
-                                       trial->movement);
-    const auto e6 = host::broad_errors(host::run_filter(*trial, params, host::FusionMode::k6d), trial->opt_quat_wxyz,
-                                       trial->movement);
+    const auto e9 = datasets::broad_errors(datasets::run_filter(*trial, params, host::FusionMode::k9d),
+                                           trial->opt_quat_wxyz, trial->movement);
+    const auto e6 = datasets::broad_errors(datasets::run_filter(*trial, params, host::FusionMode::k6d),
+                                           trial->opt_quat_wxyz, trial->movement);
     std::printf("%-46s | %7.2f %7.2f %7.2f | %7.2f %7.2f %7.2f\n", trial->name.c_str(), e9.total_deg, e9.heading_deg,
                 e9.inclination_deg, e6.total_deg, e6.heading_deg, e6.inclination_deg);
     for (auto* acc : {&sum9, &sum6}) {
@@ -231,7 +231,7 @@ int run_bench_fusion(const BenchFusionArgs& a) {
     ns9 += ns_per_update(*trial, host::FusionMode::k9d) * n;
     ns6 += ns_per_update(*trial, host::FusionMode::k6d) * n;
     samples += trial->size();
-    auto errors = [](const host::OrientationErrors& e) {
+    auto errors = [](const datasets::OrientationErrors& e) {
       return nlohmann::ordered_json{{"total_deg", e.total_deg},
                                     {"heading_deg", e.heading_deg},
                                     {"inclination_deg", e.inclination_deg},
@@ -269,7 +269,7 @@ int run_bench_fusion(const BenchFusionArgs& a) {
     j["filter_bytes"] = sizeof(fusion::OrientationFilter<float>);
     std::string error;
     if (!io::write_text_file_atomic(a.json, j.dump(2) + "\n", &error)) {
-      std::fprintf(stderr, "legcal bench fusion: %s\n", error.c_str());
+      std::fprintf(stderr, "legcal-lab bench fusion: %s\n", error.c_str());
       return 1;
     }
   }
@@ -305,4 +305,4 @@ void add_bench_command(CLI::App& app) {
   fusion_cmd->callback([args]() { std::exit(run_bench_fusion(*args)); });
 }
 
-}  // namespace legcal::cli
+}  // namespace legcal::lab
