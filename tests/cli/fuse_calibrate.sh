@@ -34,12 +34,12 @@ rmse=$(sed -n 's/^RMSE over the 4 vectors: \([0-9.]*\) mm.*/\1/p' "$dir/compare.
 python3 -c "import sys; sys.exit(0 if 0 < float('${rmse:-nan}') < 110 else 1)" ||
   fail "RMSE against the truth ${rmse:-missing} mm (bound 110 mm): $(cat "$dir/compare.txt")"
 
-# calibrate fuses by itself when the recording has no orientations but has mag.
+# calibrate smooths by itself when the recording has no orientations but has mag.
 rc=0
 "$bin" calibrate --input "$dir/noq.csv" --method relative --json "$dir/r2.json" >"$dir/sum2.txt" || rc=$?
 [ "$rc" -eq 0 ] || [ "$rc" -eq 3 ] || fail "calibrate without orientations exited $rc"
-grep -q '"orientation_source": "fusion_9d"' "$dir/r2.json" || fail "r2 orientation source"
-grep -q 'computed by the 9D fusion' "$dir/sum2.txt" || fail "summary does not say orientations were fused"
+grep -q '"orientation_source": "smoothed_9d"' "$dir/r2.json" || fail "r2 orientation source"
+grep -q 'orientations: smoothed_9d' "$dir/sum2.txt" || fail "summary does not say orientations were smoothed"
 
 # A single-IMU file (only A's columns) is valid input; 6D needs no magnetometer.
 awk -F, 'BEGIN{OFS=","} /^#/ {print; next} !h {for (i=1;i<=NF;i++) if ($i=="t" || $i ~ /^A_(acc|gyr)_/) keep[++n]=i; h=1}

@@ -28,3 +28,12 @@ target_link_libraries(legcal_device_bench PRIVATE legcal_daemon_client Eigen3::E
 # legcal_drift_bench: the drift watch on simulated walking, offline (tools/run bench-drift).
 add_executable(legcal_drift_bench drift_bench.cpp)
 target_link_libraries(legcal_drift_bench PRIVATE legcal_host_calib legcal_sim CLI11::CLI11 legcal::version legcal_warnings)
+
+# legcal_fusion_gait_bench: relative orientation (pelvis-thigh, thigh-shank) of the hub filter and the host smoother
+# on simulated walking and running against the truth.
+add_executable(legcal_fusion_gait_bench fusion_gait_bench.cpp)
+target_link_libraries(legcal_fusion_gait_bench PRIVATE legcal_host_fusion legcal_sim CLI11::CLI11 legcal_warnings)
+
+# legcal_fusion_bench: the filter's cost per update and the host smoother + solve on a 30 s window (Google Benchmark).
+add_executable(legcal_fusion_bench fusion_bench.cpp)
+target_link_libraries(legcal_fusion_bench PRIVATE legcal_host_calib legcal_sim benchmark::benchmark legcal_warnings)

@@ -59,6 +59,15 @@ nlohmann::ordered_json offset_json(const OffsetSearch& s) {
 
 }  // namespace
 
+const char* to_string(OrientationSource s) noexcept {
+  switch (s) {
+    case OrientationSource::kAuto: return "auto";
+    case OrientationSource::kRecording: return "recording";
+    case OrientationSource::kSmoothed: return "smoothed";
+  }
+  return "unknown";
+}
+
 nlohmann::ordered_json preprocessing_json(const PreprocessReport& r, const AdaptOptions& o) {
   nlohmann::ordered_json scores = nlohmann::ordered_json::array();
   for (const WindowScore& s : r.scores) {
@@ -193,13 +202,17 @@ nlohmann::ordered_json result_to_json(const PipelineResult<double>& p, const Pip
                                                              : nlohmann::ordered_json(nullptr)},
       {"fim_eigenvalues", std::vector<double>(o.eigenvalues.data(), o.eigenvalues.data() + 12)},
       {"weakest_direction", weakest}};
-  j["window"] = {{"input_frames", p.input_frames},
-                 {"input_rate_hz", p.input_rate_hz},
-                 {"solver_frames", r.frames},
-                 {"solver_rate_hz", p.solver_rate_hz},
-                 {"differentiator", differentiator_name(p.preprocess.differentiator)},
-                 {"sg_window_s", p.preprocess.sg_window_s},
-                 {"orientation_source", p.orientation_fused ? "fusion_9d" : "recording"}};
+  j["window"] = {
+      {"input_frames", p.input_frames},
+      {"input_rate_hz", p.input_rate_hz},
+      {"solver_frames", r.frames},
+      {"solver_rate_hz", p.solver_rate_hz},
+      {"differentiator", differentiator_name(p.preprocess.differentiator)},
+      {"sg_window_s", p.preprocess.sg_window_s},
+      {"orientation_source", p.orientation_source},
+      {"orientation_requested", to_string(options.orientation)},
+      {"mag_disturbed_samples",
+       {{"A", p.mag_disturbed_samples[0]}, {"B", p.mag_disturbed_samples[1]}, {"C", p.mag_disturbed_samples[2]}}}};
   j["preprocessing"] = preprocessing_json(p.preprocessing, options.adapt);
   return j;
 }
@@ -257,7 +270,7 @@ std::string result_summary(const PipelineResult<double>& p) {
   s << buf;
   s << gate_summary(p.gate);
   if (p.orientation_fused) {
-    s << "  orientations: computed by the 9D fusion (the recording has none)\n";
+    s << "  orientations: " << p.orientation_source << " (window smoother from the raw data)\n";
   }
   if (r.orientation_fallback || r.status == calib::CalibStatus::kOrientationContradictsGyro) {
     std::snprintf(buf, sizeof buf,

@@ -1,6 +1,8 @@
 // Host-side calibration: turns a CSV recording into the common/ pipeline's input, runs it, and reports.
 #pragma once
 
+#include <array>
+#include <cstdint>
 #include <string>
 #include <vector>
 
@@ -41,6 +43,19 @@ inline constexpr std::size_t kMaxWindowSamples = 720000;
 template <typename S>
 [[nodiscard]] Expected<FrameWindow<S>, std::string> to_frames(const io::Recording& rec);
 
+/// Where the pipeline's orientations come from.
+enum class OrientationSource : std::uint8_t {
+  /// The recording's quaternion columns when it has them (an optical system, a simulator's truth, another
+  /// filter); without them the window smoother from its raw data, 9D when A, B and C have magnetometer columns.
+  kAuto,
+  kRecording,  ///< the recording's quaternion columns only (none: the methods that need orientations cannot run)
+  /// The window smoother (host/fusion) from raw gyro, accelerometer and magnetometer, whatever the recording holds:
+  /// a hub's stream, whose quaternions come from its causal filter. 9D with a field on A, B and C; otherwise 6D,
+  /// the heading of each IMU then taken from the recording's quaternions (their mean offset over the window).
+  kSmoothed,
+};
+[[nodiscard]] const char* to_string(OrientationSource s) noexcept;
+
 template <typename S>
 struct PipelineOptions {
   calib::PreprocessOptions<S> preprocess;
@@ -51,6 +66,7 @@ struct PipelineOptions {
   /// would start at its own zero, and relative orientations would be wrong by those offsets.
   bool fuse_missing_orientation = true;
   fusion::Params<float> fusion;
+  OrientationSource orientation = OrientationSource::kAuto;
   /// The preprocessing chosen from the recording (host/adapt.hpp); preprocess gives the defaults it starts from.
   AdaptOptions adapt;
 };
@@ -62,7 +78,11 @@ struct PipelineResult {
   S input_rate_hz = S(0);
   S solver_rate_hz = S(0);
   std::size_t input_frames = 0;
-  bool orientation_fused = false;          ///< orientations came from fuse_recording, not from the recording
+  bool orientation_fused = false;  ///< orientations came from fuse_recording or the smoother, not from the recording
+  /// "recording", "smoothed_9d", "smoothed_6d" (headings from the recording), "none"
+  const char* orientation_source = "recording";
+  /// Smoothed windows: samples per IMU the smoother saw as magnetically disturbed (9D)
+  std::array<std::size_t, io::kImuCount> mag_disturbed_samples{};
   calib::PreprocessOptions<S> preprocess;  ///< what the window was preprocessed with (after the adaptive choice)
   PreprocessReport preprocessing;          ///< the choices and their criteria
   /// The window cannot be preprocessed as chosen (too short, too slowly sampled): result.status is not ok and

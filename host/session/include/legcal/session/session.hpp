@@ -47,7 +47,13 @@ struct SessionConfig {
   std::size_t history_limit = 50;          ///< history entries kept per device
   /// After a verified calibration: watch the stream for a strap slip and notify, also recalibrate, or not watch.
   DriftPolicy drift_watch = DriftPolicy::kNotify;
-  host::PipelineOptions<double> pipeline{};
+  /// The hub streams raw gyro, accelerometer and magnetometer with every sample: the window's orientations come
+  /// from the host smoother, not from the hub's causal filter (its drift on gait biases the lever arms).
+  host::PipelineOptions<double> pipeline = [] {
+    host::PipelineOptions<double> o;
+    o.orientation = host::OrientationSource::kSmoothed;
+    return o;
+  }();
 };
 
 /// The solver behind a session: run_pipeline on a worker thread in the daemon, a canned answer in unit tests.
