@@ -228,6 +228,22 @@ json calibrate_window(const io::Recording& rec, const std::string& method, doubl
   j["knee"] = {{"model", r.knee_is_hinge ? "hinge" : "spherical"},
                {"hinge_fraction", r.knee_hinge_fraction},
                {"convention", r.hinge_convention_applied ? "closest_point" : "none"}};
+  j["knee"]["along_axis"] = calib::to_string(r.knee_along_axis);
+  j["knee"]["along_axis_data_weight"] = r.knee_along_axis_weight;
+  j["knee"]["along_axis_sigma_m"] = nan_to_null(std::isfinite(r.knee_along_axis_sigma_m)
+                                                    ? r.knee_along_axis_sigma_m
+                                                    : std::numeric_limits<double>::quiet_NaN());
+  // The pipeline's relative heading per joint (calib/heading.hpp): the correction of A's and C's heading onto B's.
+  const auto heading_json = [](const calib::JointHeading<double>& h) {
+    return json{{"estimated", h.estimated},
+                {"applied", h.applied},
+                {"psi_deg", h.psi_rad * 180.0 / M_PI},
+                {"sigma_deg", h.sigma_rad * 180.0 / M_PI},
+                {"determined", h.determined}};
+  };
+  j["heading"] = {{"hip", heading_json(r.heading.hip)}, {"knee", heading_json(r.heading.knee)}};
+  j["orientation_gyro_mismatch"] = {r.orientation_check.mismatch[0], r.orientation_check.mismatch[1],
+                                    r.orientation_check.mismatch[2]};
   j["knee_axis_B"] = vec_json(r.knee_axis_b);
   j["residual_rms"] = r.residual_rms;
   const Eigen::Vector3d d = r.lever.l_mb_m - r.lever.l_nb_m;

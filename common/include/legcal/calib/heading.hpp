@@ -302,7 +302,8 @@ template <typename S>
   out.determined = out.sigma_rad < opt.determined_sigma_rad;
   out.significant = std::abs(out.psi_rad) > opt.significance_sigmas * out.sigma_rad;
   out.applied = opt.mode == HeadingMode::kAlways ||
-                (opt.mode == HeadingMode::kAuto && out.significant && std::abs(out.psi_rad) >= opt.min_correction_rad);
+                (opt.mode == HeadingMode::kAuto && out.determined && out.significant &&
+                 std::abs(out.psi_rad) >= opt.min_correction_rad);
   return out;
 }
 
