@@ -454,5 +454,41 @@ TEST(RelativeHeading, OrientationsContradictingTheGyrosAreNotUsed) {
   EXPECT_LT(e.knee_perp_m, 5e-3);
 }
 
+/// Knee vectors' rms error against the anatomical knee centre (the truth's l_nB, l_nC are those of a knee off its
+/// hinge; for a hinge they are the closest point).
+double knee_anatomical_error_m(const calib::CalibResult<double>& r, const sim::Truth& t) {
+  const Vec3<double> eb = r.lever.l_nb_m - v(t.l_nB_anatomical);
+  const Vec3<double> ec = r.lever.l_nc_m - v(t.l_nC_anatomical);
+  return std::sqrt(0.5 * (eb.squaredNorm() + ec.squaredNorm()));
+}
+
+TEST(KneeAlongAxis, NoCliffAcrossTheOldHingeThreshold) {
+  // A fixed hinge-fraction threshold of 0.9 once applied the closest point to a knee 8 % off its axis (its centre
+  // moved by the whole closest-point shift, some 6 cm) and solved one 11 % off to a fraction of a millimetre.
+  // Weighted by the information, the two get neighbouring answers: no jump of a sizeable part of that shift (a
+  // fifth of it: 1 cm). The data's weight grows with the off-axis motion and dominates at 11 %.
+  std::array<double, 2> err{};
+  std::array<double, 2> weight{};
+  std::array<double, 2> shift{};
+  const std::array<double, 2> fractions = {0.08, 0.11};
+  for (std::size_t i = 0; i < fractions.size(); ++i) {
+    sim::SimConfig c;
+    c.motion_type = 1;
+    c.seed = 1;
+    c.duration_s = 20.0;
+    c.knee_off_axis_fraction = fractions[i];
+    const sim::SimOutput out = sim::simulate(c);
+    const auto r = host::run_pipeline<double>(out.rec, host::PipelineOptions<double>());
+    ASSERT_TRUE(r.has_value()) << r.error();
+    err[i] = knee_anatomical_error_m(r->result, out.truth);
+    weight[i] = r->result.knee_along_axis_weight;
+    shift[i] = std::abs(out.truth.closest_point_shift_m);
+  }
+  EXPECT_LT(std::abs(err[1] - err[0]), 0.2 * shift[0]) << err[0] << " " << err[1];
+  EXPECT_GT(weight[1], weight[0]);
+  EXPECT_GT(weight[1], 0.5);
+  EXPECT_LT(err[1], 0.5 * shift[1]);  // nearer the anatomical centre than the closest point is
+}
+
 }  // namespace
 }  // namespace legcal
