@@ -22,6 +22,11 @@ struct CalibrateArgs {
   std::string heading = "auto";
   std::string differentiator = "savgol";
   double sg_window_s = 0.15;
+  bool sg_window_given = false;  ///< a window on the command line is used as given, not chosen from the data
+  bool no_time_offsets = false;
+  bool exclude_impacts = false;
+  std::string window_criterion = "matched";
+  double matched_lowpass_s = 0.5;
   double output_rate_hz = 0.0;
   std::string json;
   bool json_given = false;  ///< --json without a file: the result JSON on stdout
@@ -51,6 +56,12 @@ int run_calibrate(const CalibrateArgs& a) {
   opt.preprocess.smooth_signals = opt.preprocess.differentiator == calib::Differentiator::kSavitzkyGolay;
   opt.preprocess.sg_window_s = a.sg_window_s;
   opt.preprocess.output_rate_hz = a.output_rate_hz;
+  opt.adapt.choose_window = !a.sg_window_given;
+  opt.adapt.estimate_time_offsets = !a.no_time_offsets;
+  opt.adapt.exclude_impacts = a.exclude_impacts;
+  opt.adapt.criterion =
+      a.window_criterion == "raw" ? host::WindowCriterion::kRawAcc : host::WindowCriterion::kMatchedLowPass;
+  opt.adapt.matched_lowpass_window_s = a.matched_lowpass_s;
   opt.calib.knee_model = a.knee_model == "hinge"       ? calib::KneeModel::kHinge
                          : a.knee_model == "spherical" ? calib::KneeModel::kSpherical
                                                        : calib::KneeModel::kAuto;
@@ -96,7 +107,10 @@ int run_calibrate(const CalibrateArgs& a) {
     return 1;
   }
   const calib::CalibResult<double>& r = result->result;
-  if (r.status == calib::CalibStatus::kNeedsOrientation) {
+  if (result->window_problem != host::WindowProblem::kNone) {
+    std::fprintf(stderr, "legcal calibrate: %s: %s: %s\n", a.input.c_str(), host::to_string(result->window_problem),
+                 result->window_problem_message.c_str());
+  } else if (r.status == calib::CalibStatus::kNeedsOrientation) {
     std::fprintf(stderr,
                  "legcal calibrate: method '%s' needs orientations (A_quat_w..C_quat_z columns) and %s has none; "
                  "use --method seel or seel-corrected, or add orientations\n",
@@ -129,7 +143,7 @@ void add_calibrate_command(CLI::App& app) {
       "connected hub through legcald, with live progress, the result pushed to the hub and verified by read-back.\n"
       "Exit status: 0 ok; 1 bad input or daemon error (nothing written); 3 solved but not trustworthy (status in\n"
       "the JSON; not pushed); 4 (daemon mode) the push or its read-back failed.");
-  cmd->add_option("--input,-i", args->input, "CSV recording (see README, 'Recording format'); omit for daemon mode");
+  cmd->add_option("--input,-i", args->input, "CSV recording (docs/recording-format.md); omit for daemon mode");
   cmd->add_option("--method,-m", args->method, "seel | seel-corrected | relative | coupled | auto")
       ->check(CLI::IsMember({"seel", "seel-corrected", "relative", "coupled", "auto"}))
       ->capture_default_str();
@@ -148,9 +162,24 @@ void add_calibrate_command(CLI::App& app) {
                   "angular acceleration: savgol (smoothing, default) | five-point (the paper's)")
       ->check(CLI::IsMember({"savgol", "five-point"}))
       ->capture_default_str();
-  cmd->add_option("--sg-window", args->sg_window_s, "Savitzky-Golay window in seconds")
-      ->check(CLI::Range(0.01, 2.0))
+  CLI::Option* sg_window =
+      cmd->add_option("--sg-window", args->sg_window_s,
+                      "Savitzky-Golay window in seconds, used as given (default: chosen from the recording by the "
+                      "held-out residual of the calibration model; 0.15 s when the recording has no orientations)")
+          ->check(CLI::Range(0.01, 2.0));
+  cmd->add_flag("--no-time-offsets", args->no_time_offsets,
+                "do not estimate and correct the sample-time offsets of A and C against B");
+  cmd->add_option("--window-criterion", args->window_criterion,
+                  "how the window is chosen: matched (held-out residual of model (13) with its rows low-passed) | "
+                  "raw (held-out prediction of the raw accelerometers)")
+      ->check(CLI::IsMember({"matched", "raw"}))
       ->capture_default_str();
+  cmd->add_option("--matched-lowpass", args->matched_lowpass_s,
+                  "window criterion matched: length in seconds of the low-pass on the model's rows")
+      ->check(CLI::Range(0.05, 2.0))
+      ->capture_default_str();
+  cmd->add_flag("--exclude-impacts", args->exclude_impacts,
+                "leave out of the solve the frames whose filter window covers a detected impact");
   cmd->add_option("--solver-rate", args->output_rate_hz,
                   "decimate to this rate (Hz, must divide the input rate) behind an anti-alias filter; "
                   "0 keeps the input rate")
@@ -169,8 +198,9 @@ void add_calibrate_command(CLI::App& app) {
   cmd->add_flag("--attach", args->attach,
                 "daemon mode: follow the running (or last) calibration, e.g. the one a plug-in started, instead "
                 "of starting a new window");
-  cmd->callback([args, json]() {
+  cmd->callback([args, json, sg_window]() {
     args->json_given = json->count() > 0;
+    args->sg_window_given = sg_window->count() > 0;
     if (args->input.empty()) {
       if (!args->json.empty()) {
         std::fprintf(stderr, "legcal calibrate: in daemon mode --json takes no file (the history is in legcald)\n");
