@@ -106,7 +106,7 @@ int run_knee_family_command(const EvalArgs& a) {
     std::fprintf(stderr, "legcal eval: %s\n", e.what());
     return 2;
   }
-  res["command"] = "legcal eval --knee-family --bodies " + std::to_string(a.bodies) + " --seed " +
+  res["command"] = "legcal-lab eval --knee-family --bodies " + std::to_string(a.bodies) + " --seed " +
                    std::to_string(a.seed) + " --threads " + std::to_string(a.threads) + " --out DIR";
   const std::string md = knee_family_markdown(res) + "Made by `" + res["command"].get<std::string>() + "`.\n";
   std::ofstream(a.out + "/knee_family.json") << res.dump(2) << "\n";

@@ -301,9 +301,9 @@ template <typename S>
   out.sigma_rad = std::max(out.sigma_curvature_rad, out.sigma_jackknife_rad);
   out.determined = out.sigma_rad < opt.determined_sigma_rad;
   out.significant = std::abs(out.psi_rad) > opt.significance_sigmas * out.sigma_rad;
-  out.applied = opt.mode == HeadingMode::kAlways ||
-                (opt.mode == HeadingMode::kAuto && out.determined && out.significant &&
-                 std::abs(out.psi_rad) >= opt.min_correction_rad);
+  out.applied =
+      opt.mode == HeadingMode::kAlways || (opt.mode == HeadingMode::kAuto && out.determined && out.significant &&
+                                           std::abs(out.psi_rad) >= opt.min_correction_rad);
   return out;
 }
 
@@ -351,11 +351,12 @@ class HeadingCorrectedFrames {
   Quat<S> q_c_;
 };
 
-/// How far each IMU's orientation disagrees with its gyro: rms |w_q - w_gyro| / rms |w_gyro| over the window, w_q
-/// the body-frame rate of consecutive orientations (2 log(q_i^-1 q_i+1) rate) and w_gyro the mean of the two
-/// samples' rates. Near the gyro noise for orientations that integrate the gyro (any fusion filter); about 1 or
-/// more for orientations of another frame convention, another sensor, or garbage. A constant heading offset does not
-/// show here (it is the joint constraint's business); a heading that wanders does, in proportion to its rate.
+/// How far each IMU's orientation disagrees with its gyro: over consecutive blocks of about 0.1 s, the angle between
+/// the orientation's own rotation across the block (q_k^-1 q_k+L) and the gyro's, integrated over the same samples,
+/// rms over the window, divided by the rms rotation angle of the gyro over the blocks. Near zero for orientations that
+/// integrate the gyro (any fusion filter; a block smooths the sample-to-sample jitter some filters' outputs have);
+/// about 1 or more for orientations of another frame or convention, another sensor, or garbage. A constant heading
+/// offset does not show here (it is the joint constraint's business); a heading that wanders does, in proportion.
 template <typename S>
 struct OrientationGyroCheck {
   std::array<S, 3> mismatch{S(0), S(0), S(0)};
@@ -365,28 +366,40 @@ struct OrientationGyroCheck {
 template <typename S>
 [[nodiscard]] OrientationGyroCheck<S> check_orientation_against_gyro(FrameView<S> frames, S rate_hz) noexcept {
   OrientationGyroCheck<S> out;
-  if (frames.size() < 3 || !(rate_hz > S(0))) {
+  const auto lag = static_cast<std::size_t>(std::max(S(1), std::round(S(0.1) * rate_hz)));
+  if (frames.size() < 2 * lag + 1 || !(rate_hz > S(0))) {
     return out;
   }
+  const S dt = S(1) / rate_hz;
   std::array<S, 3> err{S(0), S(0), S(0)};
   std::array<S, 3> ref{S(0), S(0), S(0)};
-  KinFrame<S> prev = frames[0];
-  for (std::size_t i = 1; i < frames.size(); ++i) {
-    const KinFrame<S> cur = frames[i];
-    for (std::size_t s = 0; s < 3; ++s) {
-      Quat<S> dq = prev.imu[s].q_gs.conjugate() * cur.imu[s].q_gs;
-      if (dq.w() < S(0)) {
-        dq.coeffs() = -dq.coeffs();
-      }
-      const Vec3<S> v = dq.vec();
-      const S vn = v.norm();
-      const S angle = S(2) * std::atan2(vn, dq.w());
-      const Vec3<S> w_q = vn > S(0) ? Vec3<S>(v * (angle / vn) * rate_hz) : Vec3<S>::Zero();
-      const Vec3<S> w_g = S(0.5) * (prev.imu[s].gyr_rad_s + cur.imu[s].gyr_rad_s);
-      err[s] += (w_q - w_g).squaredNorm();
-      ref[s] += w_g.squaredNorm();
+  auto angle_of = [](Quat<S> q) {
+    if (q.w() < S(0)) {
+      q.coeffs() = -q.coeffs();
     }
-    prev = cur;
+    return S(2) * std::atan2(q.vec().norm(), q.w());
+  };
+  for (std::size_t k = 0; k + lag < frames.size(); k += lag) {
+    const KinFrame<S> first = frames[k];
+    std::array<Quat<S>, 3> integrated{Quat<S>::Identity(), Quat<S>::Identity(), Quat<S>::Identity()};
+    KinFrame<S> prev = first;
+    for (std::size_t i = k + 1; i <= k + lag; ++i) {
+      const KinFrame<S> cur = frames[i];
+      for (std::size_t s = 0; s < 3; ++s) {
+        const Vec3<S> w = S(0.5) * (prev.imu[s].gyr_rad_s + cur.imu[s].gyr_rad_s) * dt;
+        const S a = w.norm();
+        const Quat<S> step = a > S(0) ? Quat<S>(Eigen::AngleAxis<S>(a, w / a)) : Quat<S>::Identity();
+        integrated[s] = (integrated[s] * step).normalized();
+      }
+      prev = cur;
+    }
+    for (std::size_t s = 0; s < 3; ++s) {
+      const Quat<S> dq = first.imu[s].q_gs.conjugate() * prev.imu[s].q_gs;
+      const S e = angle_of(integrated[s].conjugate() * dq);
+      const S g = angle_of(integrated[s]);
+      err[s] += e * e;
+      ref[s] += g * g;
+    }
   }
   for (std::size_t s = 0; s < 3; ++s) {
     out.mismatch[s] = ref[s] > S(0) ? std::sqrt(err[s] / ref[s]) : (err[s] > S(0) ? S(1e3) : S(0));
