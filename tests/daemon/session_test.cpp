@@ -80,6 +80,10 @@ class FakeSolver final : public Solver {
     o.result.result.lever.l_nc_m = lever_nc_m;
     o.result.result.std_m.l_nc_m = Vec3<double>(0.001, std::numeric_limits<double>::infinity(), 0.002);
     o.result.result.knee_axis_b = Vec3<double>(0, 1, 0);
+    o.result.gate.hip.verdict = hip_verdict;
+    o.result.gate.hip.reason = hip_verdict == calib::Verdict::kOk ? calib::GateReason::kNone : hip_reason;
+    o.result.gate.knee.verdict = calib::Verdict::kOk;
+    o.result.gate.knee.reason = calib::GateReason::kNone;
     o.json = {{"status", calib::to_string(status)}};
     return o;
   }
@@ -87,6 +91,8 @@ class FakeSolver final : public Solver {
   bool pending = false;
   bool release = true;
   calib::CalibStatus status = calib::CalibStatus::kOk;
+  calib::Verdict hip_verdict = calib::Verdict::kOk;
+  calib::GateReason hip_reason = calib::GateReason::kNone;
   Vec3<double> lever_nc_m{-0.15, 0.02, 0.04};
 };
 
@@ -464,6 +470,42 @@ TEST_F(SessionTest, NotOkResultIsNotPushed) {
   }
 }
 
+TEST_F(SessionTest, ASolvedResultTheGateRefusesIsNotPushedAndTheHistorySaysWhy) {
+  solver->hip_verdict = calib::Verdict::kInconsistent;
+  solver->hip_reason = calib::GateReason::kHalvesDisagree;
+  connect();
+  fill_and_solve();
+  const auto o = outcome();
+  EXPECT_EQ(o["outcome"], "not_ok");
+  EXPECT_FALSE(o["pushed"].get<bool>());
+  EXPECT_NE(o["message"].get<std::string>().find("hip inconsistent (halves_disagree)"), std::string::npos)
+      << o["message"];
+  EXPECT_EQ(o["verdict"]["hip"], "inconsistent");
+  EXPECT_EQ(o["verdict"]["hip_reason"], "halves_disagree");
+  EXPECT_EQ(o["verdict"]["knee"], "ok");
+  tick();
+  for (const auto& p : link.sent) {
+    EXPECT_NE(p.id, proto::MsgId::kSetLeverArms);
+  }
+}
+
+TEST_F(SessionTest, AWindowThatLostSamplesSaysSoInItsHistoryEntry) {
+  solver->hip_verdict = calib::Verdict::kNeedsMoreMotion;  // finishes at once: not pushed, still in the history
+  solver->hip_reason = calib::GateReason::kSigmaAboveTarget;
+  connect();
+  feed(0, 50);
+  feed(100, 400);  // 50 lost: the window restarts, then fills
+  tick();
+  tick();
+  const auto o = outcome();
+  ASSERT_TRUE(o.contains("dropped")) << o.dump();
+  EXPECT_GE(o["dropped"]["window_restarts"].get<int>(), 1);
+  EXPECT_NE(o["dropped"]["last_restart_reason"].get<std::string>().find("missing"), std::string::npos);
+  EXPECT_EQ(o["verdict"]["hip"], "needs_more_motion");
+  EXPECT_EQ(o["verdict"]["knee"], "ok");
+  EXPECT_EQ(o["verdict"]["hip_reason"], "sigma_above_target");  // the operation's outcome is its history entry
+}
+
 TEST_F(SessionTest, AResultOutsidePhysicalBoundsIsNotPushed) {
   solver->lever_nc_m = Vec3<double>(-0.55, 0.30, 0.04);  // 0.63 m: not a shank
   connect();
@@ -663,6 +705,34 @@ TEST(ExcitationMeter, NamesTheMissingMovementOnSimulatedMotion) {
   const ExcitationReport r = m.evaluate();
   EXPECT_TRUE(r.sufficient()) << "hip " << r.hip.score << " knee " << r.knee.score;
   EXPECT_TRUE(r.hip.hint.empty() && r.knee.hint.empty());
+}
+
+}  // namespace
+}  // namespace legcal::session
+
+namespace legcal::session {
+namespace {
+
+// The meter reads the gate's kind of sigma (block-score scatter and model floor): on rich motion it says enough,
+// and it never claims a joint known better than the model floor, as the old white-noise score did (sub-mm).
+TEST(ExcitationMeter, ReadsTheGatesSigmaNotTheWhiteNoiseOne) {
+  sim::SimConfig c;
+  c.motion_type = 0;
+  c.seed = 31;
+  c.duration_s = 30.0;
+  c.axis_isolation = false;
+  c.noise = sim::consumer_mems(100.0);
+  const sim::SimOutput s = sim::simulate(c);
+  ExcitationMeter m(0.5);
+  for (std::size_t k = 0; k < s.rec.size(); ++k) {
+    m.add(s.rec.t_s[k], s.rec.rows[k]);
+  }
+  const ExcitationReport r = m.evaluate();
+  EXPECT_TRUE(r.sufficient()) << r.hip.worst_2sigma_m << " " << r.knee.worst_2sigma_m;
+  const double floor_2sigma = 2.0 * calib::UncertaintyOptions<double>().model_floor_m;
+  EXPECT_GE(r.hip.worst_2sigma_m, floor_2sigma);
+  EXPECT_GE(r.knee.worst_2sigma_m, floor_2sigma);
+  EXPECT_LT(r.hip.worst_2sigma_m, 0.02);
 }
 
 }  // namespace

@@ -6,6 +6,7 @@
 #include <Eigen/Eigenvalues>
 
 #include "legcal/calib/problems.hpp"
+#include "legcal/calib/uncertainty.hpp"
 #include "legcal/kinematics/kinematics.hpp"
 #include "legcal/models/relative.hpp"
 
@@ -52,7 +53,7 @@ void ExcitationMeter::add(double t_s, const std::array<io::ImuRow, io::kImuCount
       for (std::size_t s = 0; s < io::kImuCount; ++s) {
         mid.imu[s].alpha_rad_s2 = (f.imu[s].gyr_rad_s - prev_[0].imu[s].gyr_rad_s) / dt;
       }
-      accumulate(mid);
+      accumulate(mid, t_[1]);
     }
     prev_[0] = prev_[1];
     t_[0] = t_[1];
@@ -65,9 +66,20 @@ void ExcitationMeter::add(double t_s, const std::array<io::ImuRow, io::kImuCount
   ++have_;
 }
 
-void ExcitationMeter::accumulate(const KinFrame<double>& f) noexcept {
+void ExcitationMeter::accumulate(const KinFrame<double>& f, double t_s) {
   const calib::RelativeLinearNormals<double> n =
       calib::accumulate_relative_linear<double>(Span<const KinFrame<double>>(&f, 1));
+  const double block_s = calib::UncertaintyOptions<double>().block_s;
+  const auto block = static_cast<std::size_t>(std::max(0.0, t_s) / block_s);
+  for (JointSums* j : {&hip_, &knee_}) {
+    if (j->blocks.size() <= block) {
+      j->blocks.resize(block + 1);
+    }
+  }
+  hip_.blocks[block].mtm += n.hip.mtm;
+  hip_.blocks[block].mtb += n.hip.mtb;
+  knee_.blocks[block].mtm += n.knee.mtm;
+  knee_.blocks[block].mtb += n.knee.mtb;
   hip_.mtm += n.hip.mtm;
   hip_.mtb += n.hip.mtb;
   hip_.rows += n.hip.rows;
@@ -105,7 +117,7 @@ JointExcitation ExcitationMeter::evaluate_joint(const JointSums& j, bool is_knee
 
   const Eigen::SelfAdjointEigenSolver<MatN<double, 6>> es(j.mtm);
   const VecN<double, 6> ev = es.eigenvalues();
-  // Closed-form solution and its residual: sigma^2 = (b'b - x'M'b) / (rows - 6).
+  // Closed-form solution: the blocks' scores are taken at it.
   VecN<double, 6> x = VecN<double, 6>::Zero();
   const double tol = ev(5) * 1e-12;
   const VecN<double, 6> c = es.eigenvectors().transpose() * j.mtb;
@@ -114,8 +126,6 @@ JointExcitation ExcitationMeter::evaluate_joint(const JointSums& j, bool is_knee
       x += es.eigenvectors().col(i) * (c(i) / ev(i));
     }
   }
-  const double dof = static_cast<double>(j.rows) - 6.0;
-  const double sigma2 = std::max((j.btb - x.dot(j.mtb)) / dof, 1e-6);
   int weakest = 0;
   if (is_knee && hinge) {
     const VecN<double, 6> v = es.eigenvectors().col(0);
@@ -124,8 +134,42 @@ JointExcitation ExcitationMeter::evaluate_joint(const JointSums& j, bool is_knee
       weakest = 1;  // the hinge's along-axis direction: unobservable by nature, fixed by the convention
     }
   }
-  const double worst_std = std::sqrt(sigma2 / std::max(ev(weakest), 1e-300));
-  out.score = std::min(1.0, reference_std_m_ / worst_std);
+  // The gate's sigma (calib/uncertainty.hpp): block-score scatter and model floor; the hinge's
+  // along-axis direction left out as the convention does.
+  const calib::UncertaintyOptions<double> uo;
+  MatN<double, 6> pinv = MatN<double, 6>::Zero();
+  for (int i = 0; i < 6; ++i) {
+    if (ev(i) > tol && !(i == 0 && weakest == 1)) {
+      pinv += es.eigenvectors().col(i) * es.eigenvectors().col(i).transpose() / ev(i);
+    }
+  }
+  MatN<double, 6> scatter = MatN<double, 6>::Zero();
+  int g = 0;
+  for (const Block& b : j.blocks) {
+    if (b.mtm.trace() <= 0.0) {
+      continue;
+    }
+    const VecN<double, 6> cb = pinv * (b.mtm * x - b.mtb);
+    scatter += cb * cb.transpose();
+    ++g;
+  }
+  double worst_var = std::numeric_limits<double>::infinity();
+  if (g >= uo.min_blocks) {
+    // The coherent-misfit term is left out: the closed form's misfit includes the accelerometer biases and
+    // orientation errors the solver's sensor-error model absorbs, and would make the meter far more pessimistic
+    // than the gate.
+    MatN<double, 6> cov =
+        calib::sandwich_scale(g, uo) * scatter * (static_cast<double>(g) / (static_cast<double>(g) - 1.0));
+    cov.diagonal().array() += uo.model_floor_m * uo.model_floor_m;
+    if (weakest == 1) {
+      const VecN<double, 6> along = es.eigenvectors().col(0);
+      cov -= uo.model_floor_m * uo.model_floor_m * along * along.transpose();
+    }
+    const Eigen::SelfAdjointEigenSolver<MatN<double, 6>> cs(cov, Eigen::EigenvaluesOnly);
+    worst_var = cs.eigenvalues()(5);
+  }
+  out.worst_2sigma_m = 2.0 * std::sqrt(worst_var);
+  out.score = std::isfinite(worst_var) ? std::min(1.0, reference_std_m_ / out.worst_2sigma_m) : 0.0;
   out.sufficient = out.score >= target_;
   const int first = is_knee ? 6 : 0;
   out.weakest = direction_text(es.eigenvectors().col(weakest), first);

@@ -84,7 +84,7 @@ enum class MotionHint : std::uint8_t {
 template <typename S>
 struct GateOptions {
   S max_2sigma_m = S(0.01);          ///< ok only if the joint's worst 2-sigma is at most this
-  S halves_z_max = S(4);             ///< inconsistent above: |half difference| / its sigma, worst component
+  S halves_z_max = S(3.5);            ///< inconsistent above: |half difference| / its sigma, worst component
   S halves_floor_m = S(0.002);       ///< added in quadrature to the halves' sigma (keeps exact data from tripping it)
   S orientation_gyro_max = S(0.25);  ///< inconsistent above: rms(rate from orientations - gyro) / rms(gyro)
   S thigh_min_m = S(0.25);

@@ -38,7 +38,7 @@ struct UncertaintyOptions {
   bool small_sample_t = true;  ///< scale by (t_{G-1, 0.975} / 1.96)^2
   int min_blocks = 4;          ///< fewer blocks: no scatter estimate, the covariance is infinite
   /// Share of the misfit taken to lie along the regressors (the coherent-misfit term): kappa^2 rows H^-1 sigma^2.
-  S coherent_fraction = S(0.3);
+  S coherent_fraction = S(0.33);
   /// Residual rms (m/s^2) the sensors' white noise alone leaves after preprocessing (consumer MEMS): only the misfit
   /// beyond it, rho^2 - this^2, enters the coherent-misfit term.
   S white_misfit_mps2 = S(0.03);

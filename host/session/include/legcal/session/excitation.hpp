@@ -16,6 +16,7 @@
 #include <array>
 #include <cstddef>
 #include <string>
+#include <vector>
 
 #include "legcal/io/recording.hpp"
 #include "legcal/types.hpp"
@@ -23,7 +24,8 @@
 namespace legcal::session {
 
 struct JointExcitation {
-  double score = 0.0;  ///< 0..1 (1: every direction known to 5 mm or better)
+  double score = 0.0;  ///< 0..1: the gate's accuracy (calib/gate.hpp, 2 sigma) / the joint's worst 2 sigma, capped
+  double worst_2sigma_m = 0.0;  ///< the joint's worst-direction 2 sigma, the gate's kind (block-score sandwich)
   bool sufficient = false;
   double rms_rate_rad_s = 0.0;  ///< RMS of the joint's relative angular rate
   double axis_spread = 0.0;     ///< second / first eigenvalue of the relative rate's scatter (0: one axis only)
@@ -43,8 +45,10 @@ struct ExcitationReport {
 
 class ExcitationMeter {
  public:
-  explicit ExcitationMeter(double target = 0.5, double reference_std_m = 0.005)
-      : target_(target), reference_std_m_(reference_std_m) {}
+  /// target: the score each joint must reach; accuracy_2sigma_m: the gate's max_2sigma_m, so that a score of 1
+  /// means the gate's accuracy is met.
+  explicit ExcitationMeter(double target = 0.5, double accuracy_2sigma_m = 0.01)
+      : target_(target), reference_std_m_(accuracy_2sigma_m) {}
 
   void reset() noexcept;
   /// One sample; all three IMUs with orientation (rows of a Recording).
@@ -54,14 +58,20 @@ class ExcitationMeter {
   [[nodiscard]] std::size_t samples() const noexcept { return samples_; }
 
  private:
+  /// Normal-equation sums of one time block: the block scores of the gate's sandwich covariance.
+  struct Block {
+    MatN<double, 6> mtm = MatN<double, 6>::Zero();
+    VecN<double, 6> mtb = VecN<double, 6>::Zero();
+  };
   struct JointSums {
+    std::vector<Block> blocks;
     MatN<double, 6> mtm = MatN<double, 6>::Zero();
     VecN<double, 6> mtb = VecN<double, 6>::Zero();
     double btb = 0.0;
     std::size_t rows = 0;
     Mat3<double> rate_scatter = Mat3<double>::Zero();  ///< sum of w_rel w_rel^T in the distal (hip) or B frame
   };
-  void accumulate(const KinFrame<double>& f) noexcept;
+  void accumulate(const KinFrame<double>& f, double t_s);
   [[nodiscard]] JointExcitation evaluate_joint(const JointSums& j, bool is_knee, bool hinge, const Vec3<double>& axis_b,
                                                const Vec3<double>& axis_c) const;
 
