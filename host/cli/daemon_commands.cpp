@@ -110,7 +110,29 @@ void print_record(const ordered_json& r) {
               r["source"].get<std::string>().c_str(), r["method"].get<std::string>().c_str(),
               r["status"].get<std::string>().c_str());
   for (const char* k : {"l_mA", "l_mB", "l_nB", "l_nC"}) {
-    std::printf("  %s = %s mm   (1-sigma %s mm)\n", k, fmt_vec(r[k]).c_str(), fmt_vec(r["std"][k]).c_str());
+    std::printf("  %s = %s mm   +-2 sigma %s mm\n", k, fmt_vec(r[k]).c_str(), fmt_vec(r["std"][k], 2000.0).c_str());
+  }
+}
+
+// The solver's result (host::result_to_json): each lever arm with +-2 sigma and its joint's verdict.
+void print_result(const ordered_json& r) {
+  const bool gated = r.contains("gate");
+  for (const char* k : {"l_mA", "l_mB", "l_nB", "l_nC"}) {
+    if (!r.contains(k)) {
+      continue;
+    }
+    const char* joint = k[2] == 'm' ? "hip" : "knee";
+    std::printf("  %s = %s mm   +-2 sigma %s mm   %s\n", k, fmt_vec(r[k]).c_str(), fmt_vec(r["std"][k], 2000.0).c_str(),
+                gated ? r["gate"][joint].value("verdict", "?").c_str() : "");
+  }
+  if (gated) {
+    for (const char* joint : {"hip", "knee"}) {
+      const ordered_json& g = r["gate"][joint];
+      std::printf("  %-4s %s%s%s%s%s\n", joint, g.value("verdict", "?").c_str(),
+                  g.value("reason", "none") == "none" ? "" : ": ",
+                  g.value("reason", "none") == "none" ? "" : g.value("reason", "").c_str(),
+                  g.value("hint", "").empty() ? "" : "; ", g.value("hint", "").c_str());
+    }
   }
 }
 
@@ -198,7 +220,9 @@ void print_outcome(const ordered_json& o) {
   std::printf("%s %s: %s%s%s\n", o.value("kind", "operation").c_str(), std::to_string(o.value("op", 0)).c_str(),
               o.value("outcome", "?").c_str(), o.value("message", "").empty() ? "" : ": ",
               o.value("message", "").c_str());
-  if (o.contains("record")) {
+  if (o.contains("result") && o["result"].contains("gate")) {
+    print_result(o["result"]);
+  } else if (o.contains("record")) {
     print_record(o["record"]);
   }
   if (o.contains("latency_ms")) {
@@ -369,6 +393,12 @@ void add_daemon_commands(CLI::App& app) {
       for (const auto& h : s["history"]) {
         std::printf("  op %-4llu %-11s %-18s %s\n", h.value("op", 0ULL), h.value("kind", "").c_str(),
                     h.value("outcome", "").c_str(), h.value("message", "").c_str());
+        if (h.contains("verdict")) {
+          const ordered_json& v = h["verdict"];
+          std::printf("           hip %s (%s), knee %s (%s)\n", v.value("hip", "?").c_str(),
+                      v.value("hip_reason", "?").c_str(), v.value("knee", "?").c_str(),
+                      v.value("knee_reason", "?").c_str());
+        }
       }
       std::exit(0);
     });

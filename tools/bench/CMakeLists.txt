@@ -19,3 +19,7 @@ find_package(CLI11 REQUIRED)
 add_executable(legcal_daemon_bench daemon_bench.cpp)
 target_link_libraries(legcal_daemon_bench PRIVATE legcal_daemon_core legcal_fake_hub_lib legcal_sim CLI11::CLI11
                       legcal_warnings)
+
+# legcal_calib_bench: one calibration of a 30 s window at 100 Hz, uncertainty and gate included (run_pipeline).
+add_executable(legcal_calib_bench calib_bench.cpp)
+target_link_libraries(legcal_calib_bench PRIVATE legcal_host_calib legcal_sim benchmark::benchmark legcal_warnings)

@@ -208,7 +208,8 @@ json calibrate_window(const io::Recording& rec, const std::string& method, doubl
             {"thigh_std_m", nullptr},
             {"thigh_perp_m", nullptr},
             {"thigh_perp_std_m", nullptr},
-            {"thigh_plausible", false}};
+            {"thigh_plausible", false},
+            {"gate_ok", false}};
   }
   json j;
   j["sg_window_s"] = opt.preprocess.sg_window_s;
@@ -230,6 +231,12 @@ json calibrate_window(const io::Recording& rec, const std::string& method, doubl
                {"convention", r.hinge_convention_applied ? "closest_point" : "none"}};
   j["knee_axis_B"] = vec_json(r.knee_axis_b);
   j["residual_rms"] = r.residual_rms;
+  // The gate's verdicts (calib/gate.hpp): "ok" below means the calibration's status and the gate on both joints.
+  j["gate_ok"] = r.ok() && res->gate.ok();
+  j["verdict"] = {{"hip", calib::to_string(res->gate.hip.verdict)},
+                  {"hip_reason", calib::to_string(res->gate.hip.reason)},
+                  {"knee", calib::to_string(res->gate.knee.verdict)},
+                  {"knee_reason", calib::to_string(res->gate.knee.reason)}};
   const Eigen::Vector3d d = r.lever.l_mb_m - r.lever.l_nb_m;
   const double thigh = d.norm();
   const Eigen::Vector3d k = r.knee_axis_b.norm() > 0.5 ? r.knee_axis_b.normalized() : Eigen::Vector3d::Zero();
@@ -552,7 +559,7 @@ json leg_summary(const std::vector<const json*>& rows) {
   std::vector<const json*> ok;
   std::size_t ok_implausible = 0;
   for (const json* r : rows) {
-    if ((*r)["status"] == "ok") {
+    if ((*r)["status"] == "ok" && r->value("gate_ok", false)) {
       ok.push_back(r);
       ok_implausible += (*r)["thigh_plausible"].get<bool>() ? 0U : 1U;
     }
