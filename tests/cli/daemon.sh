@@ -56,6 +56,9 @@ window_s = 20
 max_window_s = 60
 scan_interval_ms = 100
 log_level = debug
+# The hub's own fusion leaves a misfit (0.2 m/s^2 on exact sensors) whose coherent share puts the honest 2 sigma at
+# 6-7 cm although these windows are 4-6 mm off: the push path is tested with a gate that asks for 20 cm.
+gate_max_2sigma_m = 0.2
 $1
 EOF
   "$legcald" --config "$dir/legcald.conf" >"$dir/legcald.log" 2>&1 &

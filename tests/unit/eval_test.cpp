@@ -64,7 +64,9 @@ TEST(Eval, TinyRunShowsThePapersFindingsAndIsIndependentOfThreads) {
   // The coupled method lands on one solution whatever its start.
   for (const char* type : {"type1", "type2"}) {
     for (const auto& run : r["fig6"][type]["coupled (legcal)"]) {
-      EXPECT_EQ(run["status"], "ok");
+      // Solved from every start; with the honest sigma a poorly excited joint may read insufficient_excitation,
+      // which says how well the window determines it, not where the solver went.
+      EXPECT_TRUE(run["status"] == "ok" || run["status"] == "insufficient_excitation") << run["status"];
       EXPECT_LT(run["deviation_from_median_m"].get<double>(), 1e-3);
     }
   }

@@ -177,6 +177,11 @@ const std::map<std::string, Setter>& setters() {
       {"window_s", session_double(&session::SessionConfig::window_s, 2.0, 600.0)},
       {"max_window_s", session_double(&session::SessionConfig::max_window_s, 2.0, 1800.0)},
       {"excitation_target", session_double(&session::SessionConfig::excitation_target, 0.0, 1.0)},
+      // The accuracy the gate requires for ok (worst 2 sigma per joint, calib/gate.hpp); legcald pushes only ok.
+      {"gate_max_2sigma_m",
+       [](const std::string& v, DaemonConfig& c, std::string* why) {
+         return parse_double(v, 0.001, 0.5, &c.session.pipeline.gate.max_2sigma_m, why);
+       }},
       {"calibrate_on_connect", session_bool(&session::SessionConfig::calibrate_on_connect)},
       {"auto_push", session_bool(&session::SessionConfig::auto_push)},
       {"command_timeout_ms", session_uint(&session::SessionConfig::command_timeout_ms, 10, 60000)},
@@ -299,6 +304,7 @@ std::string config_to_text(const DaemonConfig& c) {
   o << "window_s = " << s.window_s << "\n";
   o << "max_window_s = " << s.max_window_s << "\n";
   o << "excitation_target = " << s.excitation_target << "\n";
+  o << "gate_max_2sigma_m = " << s.pipeline.gate.max_2sigma_m << "\n";
   o << "calibrate_on_connect = " << (s.calibrate_on_connect ? "true" : "false") << "\n";
   o << "auto_push = " << (s.auto_push ? "true" : "false") << "\n";
   o << "command_timeout_ms = " << s.command_timeout_ms << "\n";

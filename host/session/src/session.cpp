@@ -278,7 +278,7 @@ Session::Session(std::uint64_t serial, SessionConfig config, std::unique_ptr<Sol
       config_(std::move(config)),
       solver_(std::move(solver)),
       store_(store),
-      meter_(config_.excitation_target) {
+      meter_(config_.excitation_target, config_.pipeline.gate.max_2sigma_m) {
   std::string warning;
   if (store_ != nullptr) {
     doc_ = store_->load(serial_, &warning);

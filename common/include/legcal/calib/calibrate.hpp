@@ -517,8 +517,10 @@ template <typename S>
   }
   r.covariance_m2 = honest.covariance;
   r.std_m = LeverArms<S>::from_stacked(honest.std);
-  r.excitation_hip = observability::excitation_score(honest, 0, opt.excitation_reference_m);
-  r.excitation_knee = observability::excitation_score(honest, 6, opt.excitation_reference_m);
+  // Excitation (and insufficient_excitation) stays the white-noise information's: how well the motion excites each
+  // direction. Whether the result is accurate enough is the gate's question (calib/gate.hpp), on the covariance.
+  r.excitation_hip = observability::excitation_score(r.observability, 0, opt.excitation_reference_m);
+  r.excitation_knee = observability::excitation_score(r.observability, 6, opt.excitation_reference_m);
 
   if (!x.allFinite() || !solver::converged(r.solver_status)) {
     r.status = CalibStatus::kNoConvergence;
