@@ -151,13 +151,15 @@ unplug)
   start_daemon ""
   # The hub unplugs itself 8 s of hub time into its life (--duration: it stops and its socket goes), mid-window
   # whatever the machine's load, and is then started again on the same NV file (a reboot).
-  start_hub suit1.hid.sock cafe0002 --seed 4 --duration 8
+  # Exact sensors (as in plugin): with consumer-MEMS noise the hub's fusion makes this seed's two half-windows
+  # disagree beyond their sigma, and the gate rightly refuses the push this case is about.
+  start_hub suit1.hid.sock cafe0002 --seed 4 --duration 8 --noise none
   wait "$hub_pid" 2>/dev/null || true
   grep -q "stopped at hub time 8" "$dir/cafe0002.hub.log" || fail "the hub did not stop at 8 s: $(cat "$dir/cafe0002.hub.log")"
   for _ in $(seq 100); do grep -q "detached" "$dir/legcald.log" && break; sleep 0.1; done
   grep -q "cafe0002 attached" "$dir/legcald.log" && grep -q "detached" "$dir/legcald.log" ||
     fail "legcald did not see the hub come and go"
-  start_hub suit1.hid.sock cafe0002 --seed 4
+  start_hub suit1.hid.sock cafe0002 --seed 4 --noise none
   # The calibration that started when the hub first appeared goes on after the replug; --attach follows it.
   "$legcal" calibrate --attach --device cafe0002 --json >"$dir/cal.json" &
   cal=$!
