@@ -11,6 +11,7 @@
 #include "legcal/calib/gate.hpp"
 #include "legcal/calib/preprocess.hpp"
 #include "legcal/fusion/fusion.hpp"
+#include "legcal/host/adapt.hpp"
 #include "legcal/io/recording.hpp"
 
 namespace legcal::host {
@@ -50,6 +51,8 @@ struct PipelineOptions {
   /// would start at its own zero, and relative orientations would be wrong by those offsets.
   bool fuse_missing_orientation = true;
   fusion::Params<float> fusion;
+  /// The preprocessing chosen from the recording (host/adapt.hpp); preprocess gives the defaults it starts from.
+  AdaptOptions adapt;
 };
 
 template <typename S>
@@ -59,7 +62,13 @@ struct PipelineResult {
   S input_rate_hz = S(0);
   S solver_rate_hz = S(0);
   std::size_t input_frames = 0;
-  bool orientation_fused = false;  ///< orientations came from fuse_recording, not from the recording
+  bool orientation_fused = false;          ///< orientations came from fuse_recording, not from the recording
+  calib::PreprocessOptions<S> preprocess;  ///< what the window was preprocessed with (after the adaptive choice)
+  PreprocessReport preprocessing;          ///< the choices and their criteria
+  /// The window cannot be preprocessed as chosen (too short, too slowly sampled): result.status is not ok and
+  /// the JSON's status names this instead.
+  WindowProblem window_problem = WindowProblem::kNone;
+  std::string window_problem_message;
 };
 
 /// to_frames + preprocess + calibrate. Errors are input problems; a solved-but-not-ok calibration is a result.
@@ -70,6 +79,9 @@ template <typename S>
 /// The result JSON documented in the README ("legcal calibrate").
 [[nodiscard]] nlohmann::ordered_json result_to_json(const PipelineResult<double>& r,
                                                     const PipelineOptions<double>& options);
+
+/// The result JSON's `preprocessing` section.
+[[nodiscard]] nlohmann::ordered_json preprocessing_json(const PreprocessReport& r, const AdaptOptions& o);
 
 /// The gate's verdict per joint, one line each ("  hip  ok (worst 2-sigma 6.1 mm)").
 [[nodiscard]] std::string gate_summary(const calib::GateResult<double>& gate);
