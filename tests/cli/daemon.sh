@@ -56,6 +56,9 @@ window_s = 20
 max_window_s = 60
 scan_interval_ms = 100
 log_level = debug
+# The hub's own fusion leaves a misfit (0.2 m/s^2 on exact sensors) whose coherent share puts the honest 2 sigma at
+# 6-7 cm although these windows are 4-6 mm off: the push path is tested with a gate that asks for 20 cm.
+gate_max_2sigma_m = 0.2
 $1
 EOF
   "$legcald" --config "$dir/legcald.conf" >"$dir/legcald.log" 2>&1 &
@@ -164,13 +167,15 @@ unplug)
   start_daemon ""
   # The hub unplugs itself 8 s of hub time into its life (--duration: it stops and its socket goes), mid-window
   # whatever the machine's load, and is then started again on the same NV file (a reboot).
-  start_hub suit1.hid.sock cafe0002 --seed 4 --duration 8
+  # Exact sensors (as in plugin): with consumer-MEMS noise the hub's fusion makes this seed's two half-windows
+  # disagree beyond their sigma, and the gate rightly refuses the push this case is about.
+  start_hub suit1.hid.sock cafe0002 --seed 4 --duration 8 --noise none
   wait "$hub_pid" 2>/dev/null || true
   grep -q "stopped at hub time 8" "$dir/cafe0002.hub.log" || fail "the hub did not stop at 8 s: $(cat "$dir/cafe0002.hub.log")"
   for _ in $(seq 100); do grep -q "detached" "$dir/legcald.log" && break; sleep 0.1; done
   grep -q "cafe0002 attached" "$dir/legcald.log" && grep -q "detached" "$dir/legcald.log" ||
     fail "legcald did not see the hub come and go"
-  start_hub suit1.hid.sock cafe0002 --seed 4
+  start_hub suit1.hid.sock cafe0002 --seed 4 --noise none
   # The calibration that started when the hub first appeared goes on after the replug; --attach follows it.
   "$legcal" calibrate --attach --device cafe0002 --json >"$dir/cal.json" &
   cal=$!

@@ -20,6 +20,10 @@ add_executable(legcal_daemon_bench daemon_bench.cpp)
 target_link_libraries(legcal_daemon_bench PRIVATE legcal_daemon_core legcal_fake_hub_lib legcal_sim CLI11::CLI11 legcal::version
                       legcal_warnings)
 
+# legcal_calib_bench: one calibration of a 30 s window at 100 Hz, uncertainty and gate included (run_pipeline).
+add_executable(legcal_calib_bench calib_bench.cpp)
+target_link_libraries(legcal_calib_bench PRIVATE legcal_host_calib legcal_sim benchmark::benchmark legcal_warnings)
+
 # legcal_device_bench: plug-in calibration accuracy through legcald and legcal-hub-sim processes, per motion,
 # seed and hub fusion (tools/run bench-device).
 add_executable(legcal_device_bench device_bench.cpp)

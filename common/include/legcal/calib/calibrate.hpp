@@ -687,15 +687,17 @@ template <typename S>
   }
   r.covariance_m2 = honest.covariance;
   r.std_m = LeverArms<S>::from_stacked(honest.std);
-  r.excitation_hip = observability::excitation_score(honest, 0, opt.excitation_reference_m);
+  // Excitation (and insufficient_excitation) stays the white-noise information's: how well the motion excites each
+  // direction. Whether the result is accurate enough is the gate's question (calib/gate.hpp), on the covariance.
+  r.excitation_hip = observability::excitation_score(r.observability, 0, opt.excitation_reference_m);
   if (weighted && !pinned) {
     // The excitation never counts the along-axis direction (its own sigma is knee_along_axis_sigma_m).
-    observability::Observability<S, 12> without_axis = honest;
+    observability::Observability<S, 12> without_axis = r.observability;
     const MatN<S, 12> p = MatN<S, 12>::Identity() - hinge_dir * hinge_dir.transpose();
-    without_axis.covariance = p * honest.covariance * p;
+    without_axis.covariance = p * r.observability.covariance * p;
     r.excitation_knee = observability::excitation_score(without_axis, 6, opt.excitation_reference_m);
   } else {
-    r.excitation_knee = observability::excitation_score(honest, 6, opt.excitation_reference_m);
+    r.excitation_knee = observability::excitation_score(r.observability, 6, opt.excitation_reference_m);
   }
 
   if (contradicts_gyro) {
