@@ -36,10 +36,10 @@ namespace legcal::drift {
 
 template <typename S>
 struct DriftParams {
-  S time_constant_s = S(6);      ///< memory of the running normal equations
+  S time_constant_s = S(5);      ///< memory of the running normal equations
   S prior_sigma_m = S(0.02);     ///< prior 1-sigma of each displacement component
-  S threshold_m = S(0.010);      ///< an IMU displaced more than this is reported ...
-  S hold_s = S(1.5);             ///< ... once it has stayed above it this long
+  S threshold_m = S(0.006);      ///< an IMU displaced more than this (along its segment) is reported ...
+  S hold_s = S(1);               ///< ... once it has stayed above it this long
   S warmup_s = S(15);            ///< the baseline's span: nothing is reported before (see DriftWatch)
   S baseline_prior_m = S(0.05);  ///< prior 1-sigma of the baseline offset
   S variance_time_s = S(30);     ///< memory of the residual variance estimate during the warm-up
@@ -116,10 +116,7 @@ class DriftWatch {
     h_.setZero();
     g_.setZero();
     ref_ = lever;
-    axis_[0].setZero();
-    const Vec3<S> thigh = lever.l_mb_m - lever.l_nb_m;
-    axis_[1] = thigh.norm() > S(0.05) ? Vec3<S>(thigh.normalized()) : Vec3<S>::Zero();
-    axis_[2] = lever.l_nc_m.norm() > S(0.05) ? Vec3<S>(lever.l_nc_m.normalized()) : Vec3<S>::Zero();
+    set_axes(lever);
     gap();
     var_ = {S(0), S(0)};
     var_weight_ = S(0);
@@ -173,6 +170,14 @@ class DriftWatch {
   static constexpr int kMaxHalfWidth = 20;
   using Sg = kinematics::SavitzkyGolay<S, kMaxHalfWidth>;
   using Stream = kinematics::StreamingSavitzkyGolay<S, kMaxHalfWidth>;
+
+  // Each segment's long axis in its IMU's frame: thigh hip to knee (l_mB - l_nB), shank knee to IMU (l_nC).
+  void set_axes(const LeverArms<S>& l) noexcept {
+    axis_[0].setZero();
+    const Vec3<S> thigh = l.l_mb_m - l.l_nb_m;
+    axis_[1] = thigh.norm() > S(0.05) ? Vec3<S>(thigh.normalized()) : Vec3<S>::Zero();
+    axis_[2] = l.l_nc_m.norm() > S(0.05) ? Vec3<S>(l.l_nc_m.normalized()) : Vec3<S>::Zero();
+  }
 
   void update(const KinFrame<S>& k) noexcept {
     const auto hip = models::seel_residual(k.imu[0], k.imu[1], ref_.l_ma_m, ref_.l_mb_m);
@@ -233,6 +238,7 @@ class DriftWatch {
         ref_.l_mb_m = lever_.l_mb_m + status_.baseline_m[1];
         ref_.l_nb_m = lever_.l_nb_m + status_.baseline_m[1];
         ref_.l_nc_m = lever_.l_nc_m + status_.baseline_m[2];
+        set_axes(ref_);
       }
       h_.setZero();
       g_.setZero();
