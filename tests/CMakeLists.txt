@@ -39,7 +39,7 @@ endif()
 
 # legcald end to end: the daemon, the firmware's sim board (legcal-hub-sim) on the local transport, and the CLI
 # (tests/cli/daemon.sh); the fake hub (tests/fakehub) only for the read-back mismatch the firmware cannot produce.
-foreach(c IN ITEMS plugin unplug two_suits nack config)
+foreach(c IN ITEMS plugin unplug two_suits nack drift config)
   add_test(NAME cli.daemon_${c} COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/daemon.sh $<TARGET_FILE:legcald>
            $<TARGET_FILE:legcal> $<TARGET_FILE:legcal-hub-sim> $<TARGET_FILE:legcal_fake_hub> ${c})
   set_tests_properties(cli.daemon_${c} PROPERTIES TIMEOUT 300)

@@ -9,6 +9,7 @@
 #   nack        a hub whose NV flash is write-protected (--refuse-lever-arms: the firmware Nacks SetLeverArms with
 #               kStorageFailure): outcome nack after the retries, exit 4, nothing on the hub; and a hub whose
 #               read-back differs: outcome readback_mismatch
+#   drift       after a verified calibration, a strap slip of the thigh IMU during walking is reported (drift watch)
 #   config      legcald refuses a bad config naming the line and key; --check-config; --help
 # Hub clocks run in virtual time (--time virtual: as fast as legcald reads, lossless, and standing still until the
 # host's first command, so a loaded CI machine gives the same samples at the same hub times). The test
@@ -208,6 +209,46 @@ nack)
   "$legcal" calibrate --attach --device cafe0006 --json >"$dir/m.json" || rc=$?
   [ "$rc" -eq 4 ] || fail "corrupt read-back exited $rc, expected 4"
   [ "$(json_get "$dir/m.json" 'j["outcome"]["outcome"]')" = readback_mismatch ] || fail "outcome not readback_mismatch"
+  ;;
+drift)
+  # The drift watch: realistic walking; once legcald's watch is armed (the 20 s window verified) and past its
+  # warm-up, the thigh's strap slips 2 cm (SIGUSR1 to the hub: the slip starts at that hub time, however fast this
+  # machine runs the hub). legcald must report IMU B (policy notify) in status, its text and the state file; a bad
+  # policy is refused by name.
+  start_daemon "drift_watch = notify"
+  start_hub suit1.hid.sock cafe0005 --seed 45 --motion walk --preset realistic --slip-on-signal B:0.5:20
+  "$legcal" devices --wait-for 1 --timeout 20 >/dev/null || fail "device did not appear"
+  "$legcal" calibrate --attach --device cafe0005 --json >"$dir/cal.json" || true
+  [ "$(json_get "$dir/cal.json" 'j["outcome"]["outcome"]')" = verified ] || fail "not verified: $(cat "$dir/cal.json")"
+  drift_state() {
+    "$legcal" status --device cafe0005 --json >"$dir/status.json" || fail "status exited $?"
+    json_get "$dir/status.json" 'j["status"][0]["drift"]["state"]'
+  }
+  state=""
+  for _ in $(seq 300); do
+    state=$(drift_state)
+    [ "$state" = watching ] && break
+    [ "$state" = slipped ] && fail "a slip reported before there was one: $(cat "$dir/status.json")"
+    sleep 0.1
+  done
+  [ "$state" = watching ] || fail "the watch never armed: $(json_get "$dir/status.json" 'j["status"][0]["drift"]')"
+  kill -USR1 "$hub_pid"
+  for _ in $(seq 300); do
+    state=$(drift_state)
+    [ "$state" = slipped ] && break
+    sleep 0.1
+  done
+  grep -q "strap slip (SIGUSR1)" "$dir/cafe0005.hub.log" || fail "the hub did not slip"
+  [ "$state" = slipped ] || fail "no slip reported: $(json_get "$dir/status.json" 'j["status"][0]["drift"]')"
+  [ "$(json_get "$dir/status.json" 'j["status"][0]["drift"]["report"]["imu"]')" = B ] ||
+    fail "wrong IMU: $(json_get "$dir/status.json" 'j["status"][0]["drift"]')"
+  [ "$(json_get "$dir/status.json" 'j["status"][0]["drift"]["policy"]')" = notify ] || fail "policy"
+  "$legcal" status --device cafe0005 | grep -q "drift watch (notify): slipped.*IMU B moved" || fail "text status"
+  [ "$(json_get "$dir/state/00000000cafe0005.json" 'j["drift_reports"][-1]["imu"]')" = B ] || fail "state file"
+  printf 'drift_watch = sometimes\n' >"$dir/bad.conf"
+  rc=0
+  "$legcald" --config "$dir/bad.conf" 2>"$dir/err.txt" || rc=$?
+  [ "$rc" -eq 1 ] && grep -q "key 'drift_watch'" "$dir/err.txt" || fail "bad policy: $(cat "$dir/err.txt")"
   ;;
 config)
   printf 'window_s = 20\nwindow = 3\n' >"$dir/bad.conf"
