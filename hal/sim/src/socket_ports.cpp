@@ -115,32 +115,6 @@ Result<std::size_t> SocketHidEndpoint::receive_report(Span<std::uint8_t> out) no
   return server_.receive(out.data(), out.size());
 }
 
-std::size_t encode_can_datagram(const proto::CanFrame& f, std::uint8_t* out) noexcept {
-  out[0] = static_cast<std::uint8_t>(f.id & 0xFFU);
-  out[1] = static_cast<std::uint8_t>(f.id >> 8U);
-  out[2] = f.format == proto::CanFormat::kFd ? 1 : 0;
-  out[3] = f.len;
-  std::memcpy(out + kCanDatagramHeader, f.data.data(), f.len);
-  return kCanDatagramHeader + f.len;
-}
-
-bool decode_can_datagram(const std::uint8_t* in, std::size_t size, proto::CanFrame* f) noexcept {
-  if (size < kCanDatagramHeader) {
-    return false;
-  }
-  const std::size_t len = in[3];
-  const bool fd = (in[2] & 1U) != 0;
-  if (len > (fd ? proto::kCanFdMax : proto::kCanClassicMax) || size != kCanDatagramHeader + len) {
-    return false;
-  }
-  f->id = static_cast<std::uint16_t>(in[0] | (in[1] << 8U));
-  f->format = fd ? proto::CanFormat::kFd : proto::CanFormat::kClassic;
-  f->len = static_cast<std::uint8_t>(len);
-  f->data = {};
-  std::memcpy(f->data.data(), in + kCanDatagramHeader, len);
-  return true;
-}
-
 Result<void> SocketCanPort::send(const proto::CanFrame& frame) noexcept {
   const std::size_t max = frame.format == proto::CanFormat::kFd ? proto::kCanFdMax : proto::kCanClassicMax;
   if (frame.len > max || (frame.format == proto::CanFormat::kFd && !fd_)) {

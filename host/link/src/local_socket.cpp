@@ -185,34 +185,4 @@ Expected<std::size_t, LinkFailure> datagram_recv(const Fd& fd, Span<std::uint8_t
   }
 }
 
-std::size_t encode_can_datagram(const proto::CanFrame& f, Span<std::uint8_t> out) noexcept {
-  const std::size_t len = f.len <= proto::kCanFdMax ? f.len : proto::kCanFdMax;
-  if (out.size() < kCanDatagramHeader + len) {
-    return 0;
-  }
-  out[0] = static_cast<std::uint8_t>(f.id & 0xFFU);
-  out[1] = static_cast<std::uint8_t>((f.id >> 8U) & 0x07U);
-  out[2] = f.format == proto::CanFormat::kFd ? kCanDatagramFd : std::uint8_t{0};
-  out[3] = static_cast<std::uint8_t>(len);
-  std::memcpy(out.data() + kCanDatagramHeader, f.data.data(), len);
-  return kCanDatagramHeader + len;
-}
-
-bool decode_can_datagram(Span<const std::uint8_t> d, proto::CanFrame* f) noexcept {
-  if (d.size() < kCanDatagramHeader) {
-    return false;
-  }
-  const auto id = static_cast<std::uint16_t>(d[0] | (d[1] << 8U));
-  const std::size_t len = d[3];
-  if (id > 0x7FFU || len > proto::kCanFdMax || d.size() != kCanDatagramHeader + len) {
-    return false;
-  }
-  f->id = id;
-  f->format = (d[2] & kCanDatagramFd) != 0 ? proto::CanFormat::kFd : proto::CanFormat::kClassic;
-  f->len = static_cast<std::uint8_t>(len);
-  f->data = {};
-  std::memcpy(f->data.data(), d.data() + kCanDatagramHeader, len);
-  return true;
-}
-
 }  // namespace legcal::link

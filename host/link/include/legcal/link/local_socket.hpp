@@ -13,14 +13,19 @@
 
 #include "legcal/link/link.hpp"
 #include "legcal/proto/can.hpp"
+#include "legcal/proto/can_datagram.hpp"
 #include "legcal/util/expected.hpp"
 #include "legcal/util/span.hpp"
 
 namespace legcal::link {
 
-inline constexpr std::size_t kCanDatagramHeader = 4;
-inline constexpr std::size_t kMaxCanDatagram = kCanDatagramHeader + proto::kCanFdMax;
-inline constexpr std::uint8_t kCanDatagramFd = 1U << 0U;
+// The CAN datagram of the local transport is common/proto's (legcal/proto/can_datagram.hpp), shared with the sim
+// board's port.
+using proto::decode_can_datagram;
+using proto::encode_can_datagram;
+using proto::kCanDatagramFd;
+using proto::kCanDatagramHeader;
+using proto::kMaxCanDatagram;
 
 /// Owns a file descriptor; closes it on destruction.
 class Fd {
@@ -56,9 +61,5 @@ class Fd {
 /// Receives one datagram into buf: its size, 0 on timeout, kDisconnected when the peer closed. A datagram longer
 /// than buf is an error (kIo), never silently cut.
 [[nodiscard]] Expected<std::size_t, LinkFailure> datagram_recv(const Fd& fd, Span<std::uint8_t> buf, int timeout_ms);
-
-[[nodiscard]] std::size_t encode_can_datagram(const proto::CanFrame& f, Span<std::uint8_t> out) noexcept;
-/// False for a datagram that is not a well-formed CAN frame (short, len past the end, len > 64, id > 11 bits).
-[[nodiscard]] bool decode_can_datagram(Span<const std::uint8_t> d, proto::CanFrame* f) noexcept;
 
 }  // namespace legcal::link

@@ -13,6 +13,8 @@
 
 #include "legcal/hal/can_port.hpp"
 #include "legcal/hal/hid_endpoint.hpp"
+#include "legcal/proto/can_datagram.hpp"
+#include "legcal/util/span.hpp"
 
 namespace legcal::hal::sim {
 
@@ -73,9 +75,14 @@ class SocketCanPort final : public CanPort {
   bool fd_;
 };
 
-/// The datagram layout of a CAN frame on the local transport (shared with the host's link).
-inline constexpr std::size_t kCanDatagramHeader = 4;
-[[nodiscard]] std::size_t encode_can_datagram(const proto::CanFrame& f, std::uint8_t* out) noexcept;
-[[nodiscard]] bool decode_can_datagram(const std::uint8_t* in, std::size_t size, proto::CanFrame* f) noexcept;
+/// The CAN datagram of the local transport (legcal/proto/can_datagram.hpp, shared with the host's link), on raw
+/// buffers: out holds at least kCanDatagramHeader + proto::kCanFdMax bytes.
+using proto::kCanDatagramHeader;
+[[nodiscard]] inline std::size_t encode_can_datagram(const proto::CanFrame& f, std::uint8_t* out) noexcept {
+  return proto::encode_can_datagram(f, Span<std::uint8_t>(out, proto::kMaxCanDatagram));
+}
+[[nodiscard]] inline bool decode_can_datagram(const std::uint8_t* in, std::size_t size, proto::CanFrame* f) noexcept {
+  return proto::decode_can_datagram(Span<const std::uint8_t>(in, size), f);
+}
 
 }  // namespace legcal::hal::sim
