@@ -15,14 +15,17 @@ find_package(PkgConfig REQUIRED)
 pkg_check_modules(MATIO REQUIRED IMPORTED_TARGET matio)
 set(LEGCAL_FUZZ_FLAGS -fsanitize=fuzzer-no-link -fsanitize=alignment,null,pointer-overflow,vptr,object-size)
 
-# legcal_fuzz_copy(<library>): <library>_fuzz, compiled with LEGCAL_FUZZ_FLAGS. Its links are the library's, with
-# every library that has a _fuzz copy already replaced by the copy, so a fuzz target never links both.
+# legcal_fuzz_copy(<library> [<source> ...]): <library>_fuzz, compiled with LEGCAL_FUZZ_FLAGS, without the named
+# sources (ones no fuzz target reaches). Its links are the library's, with every library that has a _fuzz copy
+# already replaced by the copy, so a fuzz target never links both.
 function(legcal_fuzz_copy lib)
   get_target_property(dir ${lib} SOURCE_DIR)
   get_target_property(srcs ${lib} SOURCES)
   set(abs "")
   foreach(s IN LISTS srcs)
-    if(IS_ABSOLUTE "${s}")
+    if(s IN_LIST ARGN)
+      continue()
+    elseif(IS_ABSOLUTE "${s}")
       list(APPEND abs "${s}")
     else()
       list(APPEND abs "${dir}/${s}")
@@ -58,11 +61,13 @@ function(legcal_fuzz_copy lib)
   target_compile_options(${lib}_fuzz PRIVATE ${LEGCAL_FUZZ_FLAGS})
 endfunction()
 
-# In dependency order, so each copy links the copies before it.
+# In dependency order, so each copy links the copies before it. The dataset readers' copy is the qmt layer only
+# (fuzz_qmt_arrays): the import command and the BROAD reader are not fuzzed.
 foreach(lib IN ITEMS legcal_host_io legcal_host_fusion legcal_hal_sim legcal_firmware_link legcal_firmware_storage
-                     legcal_firmware_app legcal_datasets)
+                     legcal_firmware_app)
   legcal_fuzz_copy(${lib})
 endforeach()
+legcal_fuzz_copy(legcal_datasets src/import_qmt_command.cpp src/broad.cpp)
 
 add_custom_target(legcal_fuzzers)
 foreach(t IN LISTS LEGCAL_FUZZ_TARGETS)
