@@ -89,7 +89,7 @@ void add_compare_command(CLI::App& app) {
   auto args = std::make_shared<CompareArgs>();
   CLI::App* cmd = app.add_subcommand("compare", "Print a calibration result against a simulator truth file");
   cmd->add_option("result", args->result, "result JSON from 'legcal calibrate --json'")->required();
-  cmd->add_option("truth", args->truth, "truth JSON from 'legcal simulate --truth'")->required();
+  cmd->add_option("truth", args->truth, "truth JSON from 'legcal-lab simulate --truth'")->required();
   cmd->callback([args]() { std::exit(run_compare(*args)); });
 }
 

@@ -251,7 +251,7 @@ void add_replay_commands(CLI::App& app) {
   cmd->add_option("--hub", args->hub,
                   "legcal-hub-linux to run (default: $LEGCAL_HUB_LINUX, beside this legcal, then $PATH)");
   cmd->add_option("--truth", args->truth,
-                  "truth JSON (legcal simulate --truth) whose lever arms go into the window's header");
+                  "truth JSON (legcal-lab simulate --truth) whose lever arms go into the window's header");
   cmd->add_option("--window-out", args->window_out, "keep the hub window at this path (default: a temporary file)");
   cmd->allow_extras();
   cmd->positionals_at_end(false);

@@ -3,7 +3,7 @@
 firmware image replays as three ICM-20948s (tests/data/hub_window_34s_100hz.bin): chip counts, as the driver
 reads them from the registers, so the image runs the whole hub path from scaled samples on.
 
-    legcal simulate --type 1 --seed 21 --duration 34 --rate 100 --noise mems --no-orientation \\
+    legcal-lab simulate --type 1 --seed 21 --duration 34 --rate 100 --noise mems --no-orientation \\
         --out W.csv --truth T.json
     tests/target/make_hub_window.py W.csv T.json tests/data/hub_window_34s_100hz.bin
 

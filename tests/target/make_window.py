@@ -2,7 +2,7 @@
 """Converts a simulator recording (CSV) and its truth JSON into the compact window the Cortex-M4F test image
 embeds (tests/data/target_window_20s_50hz.bin).
 
-    legcal simulate --type 0 --seed 3 --duration 20 --rate 50 --out W.csv --truth T.json
+    legcal-lab simulate --type 0 --seed 3 --duration 20 --rate 50 --out W.csv --truth T.json
     tests/target/make_window.py W.csv T.json tests/data/target_window_20s_50hz.bin
 
 Layout, little endian, all float32 unless noted (read by tests/target/src/window.hpp):

@@ -1,4 +1,4 @@
-// `legcal eval`: the error metric by hand, percentiles, and a tiny run whose results must show the paper's
+// `legcal-lab eval`: the error metric by hand, percentiles, and a tiny run whose results must show the paper's
 // qualitative findings (Seel worse on type 1, the coupled method independent of its start).
 #include "legcal/eval/eval.hpp"
 

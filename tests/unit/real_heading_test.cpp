@@ -1,4 +1,4 @@
-// The relative-heading search of `legcal eval --real` (tools/eval real_heading): on a noise-free simulated window
+// The relative-heading search of `legcal-lab eval --real` (tools/eval real_heading): on a noise-free simulated window
 // whose thigh and shank orientations were turned about the vertical, it finds the turns that undo them, the
 // residual of (13) there is that of the untouched window, and the lever arms are the simulator's.
 #include "legcal/eval/real_heading.hpp"

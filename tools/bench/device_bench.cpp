@@ -59,7 +59,7 @@ struct Result {
   std::string status;  ///< the solver's result status
   std::string message;
   double rmse_m = NAN;
-  double knee_perp_rmse_m = NAN;  ///< RMSE with the knee vectors' along-axis component left out (legcal eval)
+  double knee_perp_rmse_m = NAN;  ///< RMSE with the knee vectors' along-axis component left out (legcal-lab eval)
   int window_restarts = 0;
   std::string last_restart_reason;
   std::uint64_t samples = 0;

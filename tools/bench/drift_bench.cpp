@@ -215,7 +215,7 @@ int main(int argc, char** argv) {
   app.add_flag("--report-pelvis", report_pelvis, "Let the watch report the pelvis IMU too");
   app.add_flag("--3d", three_d, "Test the 3-D displacement instead of the along-segment component");
   app.add_flag("--truth-lever-arms", set.truth_lever, "Watch against the true lever arms instead of a calibration");
-  app.add_option("--motion", set.motion, "Motion (legcal simulate --motion)")->capture_default_str();
+  app.add_option("--motion", set.motion, "Motion (legcal-lab simulate --motion)")->capture_default_str();
   app.add_flag("--trace", set.trace, "Print the watch's state every second");
   app.add_option("--threads", threads, "Trials at once")->check(CLI::Range(1, 8))->capture_default_str();
   CLI11_PARSE(app, argc, argv);

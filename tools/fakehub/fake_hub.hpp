@@ -61,7 +61,7 @@ class FakeHub {
   void run();
   void stop() { stop_.store(true); }
   [[nodiscard]] const sim::Truth& truth() const;
-  /// The truth as `legcal simulate --truth` writes it (for `legcal compare`).
+  /// The truth as `legcal-lab simulate --truth` writes it (for `legcal compare`).
   [[nodiscard]] nlohmann::json truth_json() const;
   [[nodiscard]] const Stats& stats() const { return stats_; }
 

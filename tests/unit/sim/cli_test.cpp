@@ -1,4 +1,4 @@
-// `legcal simulate` option handling and output files.
+// `legcal-lab simulate` option handling and output files.
 #include <fstream>
 #include <sstream>
 #include <string>

@@ -1,4 +1,4 @@
-// `legcal eval`'s realistic condition: disjoint seed sets, the window configuration, and a tiny run whose results
+// `legcal-lab eval`'s realistic condition: disjoint seed sets, the window configuration, and a tiny run whose results
 // carry per window and estimator what coverage and gate tables need (estimates, truth, 1-sigma, status, excitation).
 #include <cmath>
 #include <set>

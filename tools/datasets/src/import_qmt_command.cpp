@@ -26,7 +26,7 @@ struct QmtArgs {
 int run_import_qmt(const QmtArgs& a) {
   const auto data = read_qmt_full_body(a.file);
   if (!data) {
-    std::fprintf(stderr, "legcal import-qmt: %s\n", data.error().c_str());
+    std::fprintf(stderr, "legcal-lab import-qmt: %s\n", data.error().c_str());
     return 1;
   }
   QmtLegOptions o;
@@ -38,12 +38,12 @@ int run_import_qmt(const QmtArgs& a) {
   o.to_s = a.to_s;
   const auto rec = qmt_leg_recording(*data, o);
   if (!rec) {
-    std::fprintf(stderr, "legcal import-qmt: %s: %s\n", a.file.c_str(), rec.error().c_str());
+    std::fprintf(stderr, "legcal-lab import-qmt: %s: %s\n", a.file.c_str(), rec.error().c_str());
     return 1;
   }
   std::string error;
   if (!io::write_csv_file(*rec, a.out, &error)) {
-    std::fprintf(stderr, "legcal import-qmt: %s\n", error.c_str());
+    std::fprintf(stderr, "legcal-lab import-qmt: %s\n", error.c_str());
     return 1;
   }
   const auto checks = check_qmt_orientations(*data);

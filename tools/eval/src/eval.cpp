@@ -1,4 +1,4 @@
-// The experiments of `legcal eval`. Every window is simulated, preprocessed once per pipeline and calibrated by
+// The experiments of `legcal-lab eval`. Every window is simulated, preprocessed once per pipeline and calibrated by
 // each estimator; jobs run on a small thread pool and write into their own result slots, so the output does not
 // depend on the number of threads.
 #include "legcal/eval/eval.hpp"

@@ -1,4 +1,4 @@
-// `legcal eval`: runs the experiments with a progress bar, writes the report, prints the targets.
+// `legcal-lab eval`: runs the experiments with a progress bar, writes the report, prints the targets.
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
@@ -73,7 +73,7 @@ class ProgressBar {
       const auto decile = static_cast<int>(frac * 10.0);
       if (decile > last_decile_) {
         last_decile_ = decile;
-        std::fprintf(stderr, "legcal eval %s: %3.0f%% (%zu/%zu jobs, %.1f s)\n", label_.c_str(), 100.0 * frac, done,
+        std::fprintf(stderr, "legcal-lab eval %s: %3.0f%% (%zu/%zu jobs, %.1f s)\n", label_.c_str(), 100.0 * frac, done,
                      total, elapsed_s);
       }
     }
@@ -92,7 +92,7 @@ int run_knee_family_command(const EvalArgs& a) {
   std::error_code ec;
   std::filesystem::create_directories(a.out, ec);
   if (ec) {
-    std::fprintf(stderr, "legcal eval: cannot create '%s': %s\n", a.out.c_str(), ec.message().c_str());
+    std::fprintf(stderr, "legcal-lab eval: cannot create '%s': %s\n", a.out.c_str(), ec.message().c_str());
     return 2;
   }
   KneeFamilyOptions ko;
@@ -103,10 +103,10 @@ int run_knee_family_command(const EvalArgs& a) {
   try {
     res = run_knee_family(ko);
   } catch (const std::exception& e) {
-    std::fprintf(stderr, "legcal eval: %s\n", e.what());
+    std::fprintf(stderr, "legcal-lab eval: %s\n", e.what());
     return 2;
   }
-  res["command"] = "legcal eval --knee-family --bodies " + std::to_string(a.bodies) + " --seed " +
+  res["command"] = "legcal-lab eval --knee-family --bodies " + std::to_string(a.bodies) + " --seed " +
                    std::to_string(a.seed) + " --threads " + std::to_string(a.threads) + " --out DIR";
   const std::string md = knee_family_markdown(res) + "Made by `" + res["command"].get<std::string>() + "`.\n";
   std::ofstream(a.out + "/knee_family.json") << res.dump(2) << "\n";
@@ -131,7 +131,7 @@ int run_eval(const EvalArgs& a) {
   std::error_code ec;
   std::filesystem::create_directories(a.out, ec);
   if (ec) {
-    std::fprintf(stderr, "legcal eval: cannot create '%s': %s\n", a.out.c_str(), ec.message().c_str());
+    std::fprintf(stderr, "legcal-lab eval: cannot create '%s': %s\n", a.out.c_str(), ec.message().c_str());
     return 2;
   }
   nlohmann::ordered_json res;
@@ -161,12 +161,12 @@ int run_eval(const EvalArgs& a) {
       }
     }
   } catch (const std::exception& e) {
-    std::fprintf(stderr, "\nlegcal eval: %s\n", e.what());
+    std::fprintf(stderr, "\nlegcal-lab eval: %s\n", e.what());
     return 2;
   }
   const std::string err = write_report(res, o);
   if (!err.empty()) {
-    std::fprintf(stderr, "legcal eval: %s\n", err.c_str());
+    std::fprintf(stderr, "legcal-lab eval: %s\n", err.c_str());
     return 2;
   }
   bool all = true;

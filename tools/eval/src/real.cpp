@@ -1,4 +1,4 @@
-// `legcal eval --real`: the real recordings (qmt full-body, x-io lower-body) as checks without optical truth.
+// `legcal-lab eval --real`: the real recordings (qmt full-body, x-io lower-body) as checks without optical truth.
 // Jobs (one window, one leg, one orientation source, one method) run on a small thread pool and write into their own
 // result slots, so the output does not depend on the number of threads.
 #include "legcal/eval/real.hpp"

@@ -1,4 +1,4 @@
-// `legcal eval --real`: the command's body (the option is registered with `legcal eval`).
+// `legcal-lab eval --real`: the command's body (the option is registered with `legcal-lab eval`).
 #include <cstdio>
 #include <filesystem>
 #include <memory>
@@ -17,7 +17,7 @@ int run_real_command(const std::string& data_dir, const std::string& out_dir, un
   std::error_code ec;
   std::filesystem::create_directories(out_dir, ec);
   if (ec) {
-    std::fprintf(stderr, "legcal eval: cannot create '%s': %s\n", out_dir.c_str(), ec.message().c_str());
+    std::fprintf(stderr, "legcal-lab eval: cannot create '%s': %s\n", out_dir.c_str(), ec.message().c_str());
     return 2;
   }
   auto mutex = std::make_shared<std::mutex>();
@@ -27,13 +27,13 @@ int run_real_command(const std::string& data_dir, const std::string& out_dir, un
     const int decile = static_cast<int>(10 * done / total);
     if (decile > *last) {
       *last = decile;
-      std::fprintf(stderr, "legcal eval --real: %3d%% (%zu/%zu jobs)\n", 10 * decile, done, total);
+      std::fprintf(stderr, "legcal-lab eval --real: %3d%% (%zu/%zu jobs)\n", 10 * decile, done, total);
     }
   };
   const auto res = run_real(o);
   const std::string err = write_real_report(res, o);
   if (!err.empty()) {
-    std::fprintf(stderr, "legcal eval: %s\n", err.c_str());
+    std::fprintf(stderr, "legcal-lab eval: %s\n", err.c_str());
     return 2;
   }
   for (const std::string& line : real_summary_lines(res)) {

@@ -1,4 +1,4 @@
-// The report of `legcal eval --real`: real_recordings.md (tables) and real_results.json (every window).
+// The report of `legcal-lab eval --real`: real_recordings.md (tables) and real_results.json (every window).
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -247,7 +247,7 @@ void targets_table(std::ostringstream& md, const json& targets) {
 std::string write_real_report(const json& results, const RealOptions& options) {
   std::ostringstream md;
   md << "# Real recordings: checks without optical truth\n\n";
-  md << "Written by `legcal eval --real DATA_DIR`. Thigh = hip-to-knee distance |l_mB - l_nB| (plausible "
+  md << "Written by `legcal-lab eval --real DATA_DIR`. Thigh = hip-to-knee distance |l_mB - l_nB| (plausible "
         "0.33-0.50 m); its 1-sigma from the solution's covariance. Windows: "
      << results["meta"]["window_rule"].get<std::string>() << "; lengths";
   for (const json& l : results["meta"]["window_lengths_s"]) {

@@ -144,7 +144,7 @@ std::string realistic_report_md(const nlohmann::ordered_json& r) {
     << " bodies (seeds), split `" << m["split"].get<std::string>() << "` (base seed " << m["seed"].get<std::uint64_t>()
     << "), " << fmt("%.0f", m["rate_hz"].get<double>()) << " Hz, " << fmt("%.1f", m["elapsed_s"].get<double>())
     << " s on " << m["threads"].get<unsigned>() << " threads.\n\n";
-  o << "Every window: `legcal simulate --preset realistic` (soft-tissue motion of the IMUs with the joint angles, "
+  o << "Every window: `legcal-lab simulate --preset realistic` (soft-tissue motion of the IMUs with the joint angles, "
        "heel-strike wobble and impacts, a knee 3-25 % off its hinge (drawn per body), consumer-MEMS errors, "
        "sample-time offsets up to "
        "+-5 ms and clock drift up to +-50 ppm), no axis-isolation phase, axes estimated. Orientation sources: *9d* "

@@ -1,4 +1,4 @@
-// report.md, results.json and the gnuplot figures of `legcal eval`. Everything printed is computed from the
+// report.md, results.json and the gnuplot figures of `legcal-lab eval`. Everything printed is computed from the
 // results JSON, including the pass/fail of each acceptance target.
 #include "legcal/eval/report.hpp"
 
@@ -411,8 +411,8 @@ std::string write_report(const nlohmann::ordered_json& res, const Options& opt) 
     coverage_plotted = true;
   }
   std::ostringstream o;
-  o << "# legcal eval: lever-arm accuracy on the realistic condition and the paper's experiments\n\n";
-  o << "Made by `legcal eval" << (res.contains("command") ? res["command"].get<std::string>() : std::string())
+  o << "# legcal-lab eval: lever-arm accuracy on the realistic condition and the paper's experiments\n\n";
+  o << "Made by `legcal-lab eval" << (res.contains("command") ? res["command"].get<std::string>() : std::string())
     << "`.\n\n";
   if (res.contains("realistic")) {
     o << realistic_report_md(res["realistic"]) << "\n";
@@ -440,7 +440,7 @@ std::string write_report(const nlohmann::ordered_json& res, const Options& opt) 
     << " Hz (seed " << m["seed"].get<std::uint64_t>() << "), " << m["threads"].get<unsigned>() << " threads, "
     << fmt("%.1f", m["elapsed_s"].get<double>()) << " s.\n\n";
   o << "Conditions: *paper* = white noise only at the ICM-20948's noise densities and the true orientations (the "
-       "paper's \"noisy synthetic measurements\"); *mems* = the full consumer-MEMS model of `legcal simulate --noise "
+       "paper's \"noisy synthetic measurements\"); *mems* = the full consumer-MEMS model of `legcal-lab simulate --noise "
        "mems` (ICM-20948 datasheet: white noise, bias, scale error, saturation) with true orientations; "
        "*mems_drift* = mems plus the orientation errors of a fusion filter: a tilt random walk of 1 deg per minute "
        "and a constant heading offset of 2 deg (1 sigma) per IMU; *mems_fused* = mems with the orientations "

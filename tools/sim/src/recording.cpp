@@ -125,6 +125,7 @@ SimOutput simulate(const SimConfig& config) {
   const std::string knee = model.truth().knee_hinge                     ? ", hinge knee"
                            : model.truth().knee_off_axis_fraction > 0.0 ? ", knee coupled off its hinge axis"
                                                                         : ", 3-DOF knee";
+  // The comment keeps the name the files had when their bytes were fixed (SimGolden.*), not the tool's.
   rec.comments.push_back(" legcal simulate: " + what + ", seed " + std::to_string(config.seed) + knee);
   rec.t_s.reserve(n_samples);
   rec.rows.reserve(n_samples);

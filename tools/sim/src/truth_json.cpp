@@ -1,4 +1,4 @@
-// The truth file of `legcal simulate --truth` and of the hub simulator: every key of the paper-era format, then the
+// The truth file of `legcal-lab simulate --truth` and of the hub simulator: every key of the paper-era format, then the
 // real-body additions (motion, events, artefacts, sampling, orientation errors).
 #include "legcal/sim/simulator.hpp"
 

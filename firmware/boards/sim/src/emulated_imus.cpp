@@ -36,7 +36,7 @@ void add_emulator_options(CLI::App& app, EmulatorOptions& o) {
       ->check(CLI::IsMember({"none", "mems"}))
       ->capture_default_str();
   app.add_option("--truth", o.truth_path,
-                 "Write the simulator's true lever arms and axes to this JSON file (legcal simulate --truth format)");
+                 "Write the simulator's true lever arms and axes to this JSON file (legcal-lab simulate --truth format)");
   app.add_option("--nak-imu", o.nak_imu, "Make this IMU's chip NAK every register access (fault injection)")
       ->check(CLI::IsMember({"A", "B", "C"}));
   app.add_option("--nak-from", o.nak_from_s, "Hub time in seconds at which --nak-imu starts")

@@ -32,7 +32,7 @@ struct HubWindowStats {
 [[nodiscard]] Expected<std::vector<std::uint8_t>, std::string> load_replay_window(
     const std::string& path, const std::array<float, 12>& truth_lever_m, HubWindowStats* stats);
 
-/// l_mA, l_mB, l_nB, l_nC from a truth JSON (`legcal simulate --truth` format).
+/// l_mA, l_mB, l_nB, l_nC from a truth JSON (`legcal-lab simulate --truth` format).
 [[nodiscard]] Expected<std::array<float, 12>, std::string> read_truth_lever_arms(const std::string& path);
 
 }  // namespace legcal::io

@@ -1,4 +1,4 @@
-// `legcal import-qmt`: one leg of the qmt full-body example recording as a CSV recording (a lab command).
+// `legcal-lab import-qmt`: one leg of the qmt full-body example recording as a CSV recording (a lab command).
 #pragma once
 
 namespace CLI {

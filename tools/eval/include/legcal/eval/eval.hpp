@@ -1,4 +1,4 @@
-// `legcal eval`: the paper's simulation experiments (Table 1, Figs. 4-6) reproduced on our simulator, with the
+// `legcal-lab eval`: the paper's simulation experiments (Table 1, Figs. 4-6) reproduced on our simulator, with the
 // paper's own pipeline next to legcal's, and the acceptance targets checked against what was measured.
 #pragma once
 

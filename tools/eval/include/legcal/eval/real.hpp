@@ -1,4 +1,4 @@
-// `legcal eval --real DATA_DIR`: the real recordings as checks without optical truth. Windows of 10, 20 and 30 s
+// `legcal-lab eval --real DATA_DIR`: the real recordings as checks without optical truth. Windows of 10, 20 and 30 s
 // sliding over each recording, both legs, every method, and what can be checked without a reference: the thigh
 // (hip-to-knee distance |l_mB - l_nB|) physically plausible, left and right alike, windows of one leg agreeing
 // within their stated uncertainty. With it, the diagnosis of the orientations: do they agree with the gyros, how
@@ -43,7 +43,7 @@ struct RealOptions {
 /// Lines for the terminal: what was skipped and the headline figures.
 [[nodiscard]] std::vector<std::string> real_summary_lines(const nlohmann::ordered_json& results);
 
-/// `legcal eval --real [DATA_DIR] --out DIR`: run_real, the report, the summary lines; the exit status (0, or 2
+/// `legcal-lab eval --real [DATA_DIR] --out DIR`: run_real, the report, the summary lines; the exit status (0, or 2
 /// when the output cannot be written). data_dir empty: default_real_data_dir().
 [[nodiscard]] int run_real_command(const std::string& data_dir, const std::string& out_dir, unsigned threads);
 

@@ -2,7 +2,7 @@
 // the two IMUs of a joint the residual is linear in the lever arms, so its least-squares minimum over the lever arms
 // is a closed form, and the normal equations are a quadratic form in (1, cos psi, sin psi) that one pass over the
 // window accumulates. The cost over a heading grid is then cheap. Also: shifting one IMU's signals in time, to see
-// whether the sensors' time bases agree. Analysis for `legcal eval --real`, not part of the calibration pipeline.
+// whether the sensors' time bases agree. Analysis for `legcal-lab eval --real`, not part of the calibration pipeline.
 #pragma once
 
 #include <array>

@@ -1,4 +1,4 @@
-// The realistic condition of `legcal eval`: what a wearer does when told "move for half a minute", with the
+// The realistic condition of `legcal-lab eval`: what a wearer does when told "move for half a minute", with the
 // artefacts of IMUs on a body (soft tissue, heel-strike wobble and impacts, a knee off its hinge, sample-time
 // offsets, consumer-MEMS errors) and the orientation sources recordings come with (9D, 6D, a disturbed
 // magnetometer); axes estimated. Every window's estimates, 1-sigma, status and truth go into results.json, so that

@@ -1,4 +1,4 @@
-// Statistics and acceptance targets over the results JSON of `legcal eval`.
+// Statistics and acceptance targets over the results JSON of `legcal-lab eval`.
 #pragma once
 
 #include <string>

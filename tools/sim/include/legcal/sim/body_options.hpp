@@ -1,4 +1,4 @@
-// Command-line options of the body model (motion and artefacts), shared by `legcal simulate` and legcal-hub-sim so
+// Command-line options of the body model (motion and artefacts), shared by `legcal-lab simulate` and legcal-hub-sim so
 // that both accept the same words with the same meaning.
 #pragma once
 

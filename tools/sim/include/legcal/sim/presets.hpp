@@ -32,7 +32,7 @@ void apply_realistic_body(BodyConfig* config);
 /// of up to +-5 ms with clock drift of up to +-50 ppm per IMU.
 void apply_realistic_recording(SimConfig* config);
 
-/// `legcal simulate --preset realistic`: apply_realistic_body and apply_realistic_recording.
+/// `legcal-lab simulate --preset realistic`: apply_realistic_body and apply_realistic_recording.
 void apply_realistic(SimConfig* config);
 
 }  // namespace legcal::sim

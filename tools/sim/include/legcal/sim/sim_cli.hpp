@@ -1,4 +1,4 @@
-// `legcal simulate` subcommand.
+// `legcal-lab simulate` subcommand.
 #pragma once
 
 namespace CLI {

@@ -114,7 +114,7 @@ class EmulatedImus {
   void on_time(std::uint64_t t_us) noexcept;
   /// Starts the --slip-on-signal slip now (hub time t_us); false when there is none or it already started.
   bool slip_now(std::uint64_t t_us);
-  /// Writes the simulator's truth (legcal simulate --truth format). False with *error on failure.
+  /// Writes the simulator's truth (legcal-lab simulate --truth format). False with *error on failure.
   [[nodiscard]] bool write_truth(const std::string& path, std::string* error) const;
   [[nodiscard]] std::string describe() const;
   void print_stats(const std::string& prefix) const;
