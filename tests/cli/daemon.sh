@@ -102,12 +102,16 @@ plugin)
   [ "$(json_get "$dir/cal.json" 'j["outcome"]["outcome"]')" = verified ] || fail "not verified: $(cat "$dir/cal.json")"
   [ "$(json_get "$dir/cal.json" 'j["outcome"]["acked"]')" = True ] || fail "no Ack recorded"
   # The pushed lever arms against the simulator's truth (20 s window). Exact sensors (--noise none): what is left
-  # is the hub's own fusion and the pipeline, 4-6 mm here. With consumer-MEMS noise the firmware's fusion makes
-  # the result depend on where in the motion the window falls (5 to 70 mm on seeds 3 and 4): not a bound to assert.
+  # is the hub's own fusion and the pipeline, 1-3 mm per vector here. The knee's along-axis component of this hinge
+  # knee is not determined by the data (it is weighted towards the closest point by its information, and the
+  # truth is the anatomical centre), so the bound is on the observable part: the perpendicular errors. With
+  # consumer-MEMS noise the result depends on where in the motion the window falls: not a bound to assert.
   json_get "$dir/cal.json" 'json.dumps(j["outcome"]["result"])' >"$dir/result.json"
   "$legcal" compare "$dir/result.json" "$dir/cafe0001.truth.json" >"$dir/compare.txt" || fail "compare failed"
-  rmse=$(sed -n 's/^RMSE over the 4 vectors: \([0-9.]*\) mm.*/\1/p' "$dir/compare.txt")
-  python3 -c "import sys; sys.exit(0 if float('$rmse') < 10.0 else 1)" || fail "RMSE $rmse mm against the truth"
+  perp=$(awk '/^l_(mA|mB|nB|nC) /{s += $NF * $NF; n++} END {if (n == 4) printf "%.4f", sqrt(s / 4)}' "$dir/compare.txt")
+  [ -n "$perp" ] || fail "compare printed no error table: $(cat "$dir/compare.txt")"
+  python3 -c "import sys; sys.exit(0 if float('$perp') < 6.0 else 1)" ||
+    fail "perpendicular RMSE $perp mm against the truth: $(cat "$dir/compare.txt")"
   # What the hub holds, as the daemon read it back, and the history.
   "$legcal" show --device cafe0001 --json >"$dir/show.json" || fail "show exited $?"
   [ "$(json_get "$dir/show.json" 'j["show"]["current"]["source"]')" = host ] || fail "current record not from host"

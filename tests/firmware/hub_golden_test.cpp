@@ -80,6 +80,9 @@ std::array<double, 12> host_pipeline(const firmware::sensing::ReplayRecording& r
   }
   host::PipelineOptions<double> po;
   po.preprocess.output_rate_hz = 20.0;
+  // The hub's variant of the preprocessing: the fixed window, no time-offset search (docs/preprocessing.md).
+  po.adapt.choose_window = false;
+  po.adapt.estimate_time_offsets = false;
   const auto res = host::run_pipeline<double>(r, po);
   EXPECT_TRUE(res.has_value());
   std::array<double, 12> out{};

@@ -650,6 +650,9 @@ TEST_F(Bench, OnHubRecalibrationMatchesTheHostPipelineOnTheStreamedSamples) {
 
   host::PipelineOptions<double> po;
   po.preprocess.output_rate_hz = 20.0;
+  // The hub's variant of the preprocessing: the fixed window, no time-offset search (docs/preprocessing.md).
+  po.adapt.choose_window = false;
+  po.adapt.estimate_time_offsets = false;
   const auto host_result = host::run_pipeline<double>(rec, po);
   ASSERT_TRUE(host_result.has_value()) << host_result.error();
   ASSERT_TRUE(host_result->result.ok());

@@ -541,7 +541,11 @@ TEST(KneeAlongAxis, NoCliffAcrossTheOldHingeThreshold) {
     c.duration_s = 20.0;
     c.knee_off_axis_fraction = fractions[i];
     const sim::SimOutput out = sim::simulate(c);
-    const auto r = host::run_pipeline<double>(out.rec, host::PipelineOptions<double>());
+    // The knee model alone: the smoothing window fixed at its default (a window chosen per recording may be longer,
+    // which lowers the along-axis information of both fractions alike).
+    host::PipelineOptions<double> po;
+    po.adapt.choose_window = false;
+    const auto r = host::run_pipeline<double>(out.rec, po);
     ASSERT_TRUE(r.has_value()) << r.error();
     err[i] = knee_anatomical_error_m(r->result, out.truth);
     weight[i] = r->result.knee_along_axis_weight;

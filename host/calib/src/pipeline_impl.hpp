@@ -113,8 +113,46 @@ Expected<PipelineResult<S>, std::string> run_pipeline(const io::Recording& rec, 
     out.result.method = options.calib.method;
     return out;
   }
+  // The window and time-offset criteria use model (13) on the recorded orientations, so a relative heading the data
+  // contradict (6D fusion, a disturbed magnetometer) would spoil them: it is estimated first, on the window
+  // preprocessed as given, and turned into A's and C's orientations before the choice (calib/heading.hpp).
+  calib::RelativeHeadings<double> pre_heading;
+  bool orientation_usable = window->has_orientation;
+  const bool heading_first = window->has_orientation && options.calib.heading.mode != calib::HeadingMode::kOff &&
+                             (options.adapt.choose_window || options.adapt.estimate_time_offsets);
+  if (heading_first) {
+    std::vector<KinFrame<double>> given(calib::preprocess_max_output(window->frames.size()));
+    const auto n = calib::preprocess<double>(Span<const KinFrame<double>>(window->frames.data(), window->frames.size()),
+                                             rate_hz, base, Span<KinFrame<double>>(given));
+    if (n) {
+      given.resize(*n);
+      const calib::HeadingOptions<double> ho{options.calib.heading.mode,
+                                             static_cast<double>(options.calib.heading.significance_sigmas),
+                                             static_cast<double>(options.calib.heading.min_correction_rad),
+                                             static_cast<double>(options.calib.heading.determined_sigma_rad)};
+      // Orientations that contradict the gyros are not used by the criteria either (the calibration says so).
+      const auto check = calib::check_orientation_against_gyro<double>(
+          Span<const KinFrame<double>>(given.data(), given.size()), rate_hz);
+      for (const double m : check.mismatch) {
+        orientation_usable =
+            orientation_usable && m <= static_cast<double>(options.calib.max_orientation_gyro_mismatch);
+      }
+      pre_heading =
+          calib::estimate_relative_headings<double>(Span<const KinFrame<double>>(given.data(), given.size()), ho);
+      const Quat<double> qa(
+          Eigen::AngleAxis<double>(pre_heading.hip.applied ? pre_heading.hip.psi_rad : 0.0, Vec3<double>::UnitZ()));
+      const Quat<double> qc(
+          Eigen::AngleAxis<double>(pre_heading.knee.applied ? pre_heading.knee.psi_rad : 0.0, Vec3<double>::UnitZ()));
+      if (orientation_usable && (pre_heading.hip.applied || pre_heading.knee.applied)) {
+        for (KinFrame<double>& f : window->frames) {
+          f[ImuId::kA].q_gs = qa * f[ImuId::kA].q_gs;
+          f[ImuId::kC].q_gs = qc * f[ImuId::kC].q_gs;
+        }
+      }
+    }
+  }
   const calib::PreprocessOptions<double> chosen =
-      adapt_preprocessing(&window->frames, rate_hz, window->has_orientation, base, options.adapt, &out.preprocessing);
+      adapt_preprocessing(&window->frames, rate_hz, orientation_usable, base, options.adapt, &out.preprocessing);
   out.preprocess.sg_window_s = static_cast<S>(chosen.sg_window_s);
   const auto layout = calib::preprocess_layout(rate_hz, chosen);
   if (!layout) {
@@ -166,6 +204,24 @@ Expected<PipelineResult<S>, std::string> run_pipeline(const io::Recording& rec, 
   }
   out.result = calib::calibrate<S>(Span<const KinFrame<S>>(pre.data(), pre.size()), out.solver_rate_hz,
                                    window->has_orientation, options.calib);
+  // The heading the result reports is the one found on the orientations as given; a further correction the
+  // calibration applied on top of the first is added to it.
+  auto merge_heading = [](const calib::JointHeading<double>& first, calib::JointHeading<S>* h) {
+    if (!first.applied) {
+      return;
+    }
+    const S second = h->applied ? h->psi_rad : S(0);
+    const calib::JointHeading<S> kept = *h;
+    h->estimated = first.estimated;
+    h->applied = true;
+    h->determined = first.determined;
+    h->significant = first.significant;
+    h->psi_rad = calib::detail::wrap_angle(static_cast<S>(first.psi_rad) + second);
+    h->cost_given = static_cast<S>(first.cost_given);
+    h->sigma_rad = std::max(static_cast<S>(first.sigma_rad), kept.sigma_rad);
+  };
+  merge_heading(pre_heading.hip, &out.result.heading.hip);
+  merge_heading(pre_heading.knee, &out.result.heading.knee);
   out.gate = calib::evaluate_gate<S>(Span<const KinFrame<S>>(pre.data(), pre.size()), out.solver_rate_hz,
                                      window->has_orientation, out.result, options.gate);
   return out;

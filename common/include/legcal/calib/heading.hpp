@@ -351,10 +351,11 @@ class HeadingCorrectedFrames {
   Quat<S> q_c_;
 };
 
-/// How far each IMU's orientation disagrees with its gyro: over consecutive blocks of about 0.1 s, the angle between
+/// How far each IMU's orientation disagrees with its gyro: over consecutive blocks of about 1 s, the angle between
 /// the orientation's own rotation across the block (q_k^-1 q_k+L) and the gyro's, integrated over the same samples,
 /// rms over the window, divided by the rms rotation angle of the gyro over the blocks. Near zero for orientations that
-/// integrate the gyro (any fusion filter; a block smooths the sample-to-sample jitter some filters' outputs have);
+/// integrate the gyro (any fusion filter; a block of a second is long against the smoothing and the sample-time
+/// shifts the preprocessing applies to the gyros but not to the orientations, and against filter output jitter);
 /// about 1 or more for orientations of another frame or convention, another sensor, or garbage. A constant heading
 /// offset does not show here (it is the joint constraint's business); a heading that wanders does, in proportion.
 template <typename S>
@@ -366,7 +367,7 @@ struct OrientationGyroCheck {
 template <typename S>
 [[nodiscard]] OrientationGyroCheck<S> check_orientation_against_gyro(FrameView<S> frames, S rate_hz) noexcept {
   OrientationGyroCheck<S> out;
-  const auto lag = static_cast<std::size_t>(std::max(S(1), std::round(S(0.1) * rate_hz)));
+  const auto lag = static_cast<std::size_t>(std::max(S(1), std::round(S(1) * rate_hz)));
   if (frames.size() < 2 * lag + 1 || !(rate_hz > S(0))) {
     return out;
   }
