@@ -87,7 +87,8 @@ set(_daemon ${PROJECT_SOURCE_DIR}/host/daemon)
 target_sources(fuzz_control_request PRIVATE ${_daemon}/src/request.cpp)
 target_include_directories(fuzz_control_request PRIVATE ${_daemon}/include)
 target_link_libraries(fuzz_control_request PRIVATE nlohmann_json::nlohmann_json)
-target_sources(fuzz_daemon_config PRIVATE ${_daemon}/src/config.cpp ${_daemon}/src/http_listen.cpp)
+target_sources(fuzz_daemon_config PRIVATE ${_daemon}/src/config.cpp ${_daemon}/src/http_listen.cpp
+                                          ${PROJECT_SOURCE_DIR}/host/session/src/drift_monitor.cpp)
 target_include_directories(fuzz_daemon_config PRIVATE ${_daemon}/include ${PROJECT_SOURCE_DIR}/host/session/include
                            ${PROJECT_SOURCE_DIR}/host/calib/include)
 target_link_libraries(fuzz_daemon_config PRIVATE legcal_daemon_client legcal_host_link nlohmann_json::nlohmann_json)
