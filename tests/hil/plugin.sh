@@ -89,8 +89,11 @@ sim_dir = $sim_dir
 $daemon_link
 can_probe_interval_ms = 500
 scan_interval_ms = 200
-window_s = 4
+window_s = 8
 max_window_s = 60
+# The honest 2 sigma on a hub's stream is pessimistic (docs/uncertainty.md): the push path is tested with a gate
+# that asks for 20 cm, as in tests/cli/daemon.sh.
+gate_max_2sigma_m = 0.2
 log_level = debug
 $slow_guest
 EOF
