@@ -244,6 +244,28 @@ void pin_direction(MatN<S, N>& h, const VecN<S, 12>& dir) noexcept {
   h.template topLeftCorner<12, 12>() += w * dir * dir.transpose();
 }
 
+/// The sensor-error model's solve and sandwich in a stack frame of their own (never inlined): the sandwich factors
+/// the solver's own J^T W J in place, so no copy of the N x N matrix is made (at N = 51, 10 KB of the hub's stack).
+/// pin: a direction of the 12 lever-arm components to pin in the sandwich's H (pin_direction), or null.
+/// marginal_out: the lever arms' marginal information at the solution (marginal_information).
+template <typename S, class Problem, int N>
+[[gnu::noinline]] solver::Summary<S> solve_sensor_error(const Problem& problem, const solver::Options<S>& options,
+                                                        VecN<S, N>& x, const VecN<S, 12>* pin,
+                                                        std::uint32_t frames_per_block, int min_blocks,
+                                                        std::uint32_t half_frames, MatN<S, 12>& marginal_out,
+                                                        SandwichResult<S, 12>& sandwich_out) noexcept {
+  solver::LevenbergMarquardt<S, N> lm(options);
+  const solver::Summary<S> summary = lm.solve(problem, x);
+  MatN<S, N>& h = lm.mutable_normal_equations().mutable_jtj();
+  marginal_out = marginal_information<S, 12, N>(h);
+  if (pin != nullptr) {
+    pin_direction<S, N>(h, *pin);
+  }
+  sandwich_out = sandwich_covariance_in_place<S, N, 12>(problem, x, h, frames_per_block, 2, options.loss,
+                                                        options.loss_scale, min_blocks, half_frames);
+  return summary;
+}
+
 [[nodiscard]] inline int status_rank(solver::Status s) noexcept {
   return solver::converged(s) ? 0 : 1;
 }
@@ -535,18 +557,10 @@ template <typename S>
         ec.knee_axis_c = r.knee_axis_c;
         VecN<S, Ext::N> xe = VecN<S, Ext::N>::Zero();
         xe.template head<12>() = x;
-        solver::LevenbergMarquardt<S, Ext::N> lme(so);
         const Ext problem(frames, ec);
-        const auto summary = lme.solve(problem, xe);
+        const auto summary = detail::solve_sensor_error<S>(problem, so, xe, convention ? &hinge_dir : nullptr,
+                                                           frames_per_block, min_blocks, half_frames, h, sandwich);
         x = xe.template head<12>();
-        {
-          MatN<S, Ext::N> hp = lme.normal_equations().jtj();
-          if (convention) {
-            detail::pin_direction<S, Ext::N>(hp, hinge_dir);
-          }
-          sandwich = sandwich_covariance<S, Ext::N, 12>(problem, xe, hp, frames_per_block, 2, so.loss, so.loss_scale,
-                                                        min_blocks, half_frames);
-        }
         for (int q = 0; q < 3; ++q) {
           r.acc_bias_mps2[static_cast<std::size_t>(q)] = xe.template segment<3>(Layout::kBias + 3 * q);
         }
@@ -561,7 +575,6 @@ template <typename S>
         r.initial_cost = summary.initial_cost;
         r.final_cost = summary.final_cost;
         r.residual_rms = std::sqrt(S(2) * summary.final_cost / S(summary.residual_count));
-        h = marginal_information<S, 12, Ext::N>(lme.normal_equations().jtj());
       } else {
         const auto summary = lm.solve(RelativeProblem<S>(frames, pc), x);
         r.solver_status = summary.status;

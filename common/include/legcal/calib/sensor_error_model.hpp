@@ -163,18 +163,24 @@ class SensorErrorProblem {
 };
 
 /// Fisher information of the first M parameters with the others marginalised out (Schur complement): the
-/// lever arms' information once the nuisance parameters have taken what they explain.
+/// lever arms' information once the nuisance parameters have taken what they explain. Column by column, so that
+/// its stack is one R x R factor and a few R-vectors (on the hub, N = 51: 6 KB rather than 18).
 template <typename S, int M, int N>
 [[nodiscard]] MatN<S, M> marginal_information(const MatN<S, N>& h) noexcept {
   constexpr int R = N - M;
+  MatN<S, M> out = h.template topLeftCorner<M, M>();
   MatN<S, R> hnn = h.template bottomRightCorner<R, R>();
-  const Eigen::Matrix<S, M, R> hln = h.template topRightCorner<M, R>();
   const Eigen::LDLT<Eigen::Ref<MatN<S, R>>> ldlt(hnn);  // in place: one R x R matrix of stack, not two
   if (ldlt.info() != Eigen::Success) {
-    return h.template topLeftCorner<M, M>();
+    return out;
   }
-  const Eigen::Matrix<S, R, M> x = ldlt.solve(hln.transpose());
-  return h.template topLeftCorner<M, M>() - hln * x;
+  for (int c = 0; c < M; ++c) {
+    const VecN<S, R> v = ldlt.solve(VecN<S, R>(h.template block<1, R>(c, M).transpose()));
+    for (int a = 0; a < M; ++a) {
+      out(a, c) -= h.template block<1, R>(a, M).dot(v.transpose());
+    }
+  }
+  return out;
 }
 
 }  // namespace legcal::calib

@@ -174,14 +174,16 @@ struct SandwichResult {
 };
 
 /// The sandwich covariance of the first M of N parameters of `problem` at its solution x. h: the solver's J^T W J
-/// at x (taken by value: it is factored in place). frames_per_block and calls_per_frame (data residual blocks per
-/// frame) fix the block length; half_frames splits the window for the halves' difference. The model floor and the t
-/// scaling are not applied here (sandwich_scale).
+/// at x, factored in place (its contents are destroyed: on the hub an N = 51 matrix is 10 KB of stack, so no copy is
+/// made). frames_per_block and calls_per_frame (data residual blocks per frame) fix the block length; half_frames
+/// splits the window for the halves' difference. The model floor and the t scaling are not applied here
+/// (sandwich_scale).
 template <typename S, int N, int M, typename Problem>
-[[nodiscard]] SandwichResult<S, M> sandwich_covariance(const Problem& problem, const VecN<S, N>& x, MatN<S, N> h,
-                                                       std::uint32_t frames_per_block, std::uint32_t calls_per_frame,
-                                                       solver::Loss loss, S loss_scale, int min_blocks,
-                                                       std::uint32_t half_frames) noexcept {
+[[nodiscard]] SandwichResult<S, M> sandwich_covariance_in_place(const Problem& problem, const VecN<S, N>& x,
+                                                                MatN<S, N>& h, std::uint32_t frames_per_block,
+                                                                std::uint32_t calls_per_frame, solver::Loss loss,
+                                                                S loss_scale, int min_blocks,
+                                                                std::uint32_t half_frames) noexcept {
   SandwichResult<S, M> out;
   // A tiny ridge keeps a direction without information from making the factor fail; such a direction has
   // infinite Fisher sigma anyway, which the caller keeps.
@@ -213,6 +215,16 @@ template <typename S, int N, int M, typename Problem>
   }
   out.ok = out.covariance.allFinite();
   return out;
+}
+
+/// sandwich_covariance_in_place on a copy of h (for small N, where the copy is cheap).
+template <typename S, int N, int M, typename Problem>
+[[nodiscard]] SandwichResult<S, M> sandwich_covariance(const Problem& problem, const VecN<S, N>& x, MatN<S, N> h,
+                                                       std::uint32_t frames_per_block, std::uint32_t calls_per_frame,
+                                                       solver::Loss loss, S loss_scale, int min_blocks,
+                                                       std::uint32_t half_frames) noexcept {
+  return sandwich_covariance_in_place<S, N, M>(problem, x, h, frames_per_block, calls_per_frame, loss, loss_scale,
+                                               min_blocks, half_frames);
 }
 
 /// The small-sample scaling of the scatter: (t_{G-1, 0.975} / 1.96)^2, or 1.

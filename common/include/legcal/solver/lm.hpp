@@ -208,6 +208,9 @@ class NormalEquations {
   }
 
   [[nodiscard]] const Hessian& jtj() const noexcept { return jtj_; }
+  /// J^T W J as workspace: a caller done with the normal equations may factor it in place (at N = 51 a copy is
+  /// 10 KB of a hub's stack). The next reset() or solve() overwrites it.
+  [[nodiscard]] Hessian& mutable_jtj() noexcept { return jtj_; }
   [[nodiscard]] const Gradient& jtr() const noexcept { return jtr_; }
   [[nodiscard]] S cost() const noexcept { return cost_; }
   [[nodiscard]] std::uint32_t residual_count() const noexcept { return count_; }
@@ -413,6 +416,8 @@ class LevenbergMarquardt {
 
   /// Normal equations at the returned x (J^T W J, J^T W r, cost), for covariance and observability.
   [[nodiscard]] const Accumulator& normal_equations() const noexcept { return a_; }
+  /// The same, writable (NormalEquations::mutable_jtj); the next solve() overwrites it.
+  [[nodiscard]] Accumulator& mutable_normal_equations() noexcept { return a_; }
 
  private:
   static constexpr S kMinDiagonal = S(1e-9);
