@@ -91,6 +91,10 @@ can_probe_interval_ms = 500
 scan_interval_ms = 200
 window_s = 8
 max_window_s = 60
+# The live excitation meter reads the closed form's sigma without the relative heading the pipeline estimates, and
+# on the hub's fused stream of the simulated suit it stays far below the gate's accuracy (a knee 2 sigma of tens of
+# centimetres against millimetres solved): the window ends at window_s and the gate alone decides the push.
+excitation_target = 0
 # The honest 2 sigma on a hub's stream is pessimistic (docs/uncertainty.md): the push path is tested with a gate
 # that asks for 20 cm, as in tests/cli/daemon.sh.
 gate_max_2sigma_m = 0.2

@@ -19,6 +19,7 @@
 #include <Eigen/Eigenvalues>
 
 #include "legcal/calib/calibrate.hpp"
+#include "legcal/calib/heading.hpp"
 #include "legcal/frame_view.hpp"
 #include "legcal/kinematics/kinematics.hpp"
 
@@ -86,7 +87,8 @@ struct GateOptions {
   S max_2sigma_m = S(0.01);          ///< ok only if the joint's worst 2-sigma is at most this
   S halves_z_max = S(3.5);            ///< inconsistent above: |half difference| / its sigma, worst component
   S halves_floor_m = S(0.002);       ///< added in quadrature to the halves' sigma (keeps exact data from tripping it)
-  S orientation_gyro_max = S(0.25);  ///< inconsistent above: rms(rate from orientations - gyro) / rms(gyro)
+  /// inconsistent above: the orientations' turn over 1 s blocks against the gyros' (check_orientation_against_gyro)
+  S orientation_gyro_max = S(0.25);
   S thigh_min_m = S(0.25);
   S thigh_max_m = S(0.60);
   S max_lever_m = S(0.40);
@@ -116,36 +118,6 @@ struct GateResult {
 };
 
 namespace detail {
-
-/// Per IMU: rms(rate from consecutive orientations - gyro) / max(rms(gyro), 0.2 rad/s).
-template <typename S>
-void orientation_gyro_mismatch(FrameView<S> frames, S rate_hz, S out[3]) noexcept {
-  S err2[3] = {S(0), S(0), S(0)};
-  S gyr2[3] = {S(0), S(0), S(0)};
-  std::size_t n = 0;
-  KinFrame<S> next = frames[0];
-  for (std::size_t i = 0; i + 1 < frames.size(); ++i) {
-    const KinFrame<S> cur = next;  // the view decodes by value
-    next = frames[i + 1];
-    for (int s = 0; s < 3; ++s) {
-      const ImuKin<S>& a = cur.imu[static_cast<std::size_t>(s)];
-      const ImuKin<S>& b = next.imu[static_cast<std::size_t>(s)];
-      Quat<S> dq = a.q_gs.conjugate() * b.q_gs;
-      if (dq.w() < S(0)) {
-        dq.coeffs() = -dq.coeffs();
-      }
-      const Vec3<S> w_q = S(2) * rate_hz * dq.vec();  // small-angle log, body frame
-      const Vec3<S> w_g = S(0.5) * (a.gyr_rad_s + b.gyr_rad_s);
-      err2[s] += (w_q - w_g).squaredNorm();
-      gyr2[s] += w_g.squaredNorm();
-    }
-    ++n;
-  }
-  for (int s = 0; s < 3; ++s) {
-    const S denom = std::max(std::sqrt(gyr2[s] / S(n > 0 ? n : 1)), S(0.2));
-    out[s] = n > 0 ? std::sqrt(err2[s] / S(n)) / denom : S(0);
-  }
-}
 
 /// RMS and second/first eigenvalue ratio of a joint's relative angular rate (proximal IMU's frame).
 template <typename S>
@@ -232,7 +204,14 @@ template <typename S>
   GateResult<S> g;
   S mismatch[3] = {S(0), S(0), S(0)};
   if (has_orientation && frames.size() > 1) {
-    detail::orientation_gyro_mismatch(frames, rate_hz, mismatch);
+    // The check calibrate() makes before it trusts the orientations (calib/heading.hpp), held to a stricter bound:
+    // over 1 s blocks, so a filter's correction jitter between samples does not count, a wandering heading does.
+    const OrientationGyroCheck<S> check = check_orientation_against_gyro(frames, rate_hz);
+    if (check.checked) {
+      for (std::size_t s = 0; s < 3; ++s) {
+        mismatch[s] = check.mismatch[s];
+      }
+    }
     detail::relative_rate(frames, ImuId::kA, &g.hip.rate_rms_rad_s, &g.hip.axis_spread);
     detail::relative_rate(frames, ImuId::kC, &g.knee.rate_rms_rad_s, &g.knee.axis_spread);
   } else {
