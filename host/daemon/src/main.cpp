@@ -84,7 +84,7 @@ int run(const Args& a) {
   std::unique_ptr<legcal::daemon::HttpServer> http;
   if (!cfg.http.empty()) {
     const auto where = legcal::daemon::parse_http_listen(cfg.http);
-    http = std::make_unique<legcal::daemon::HttpServer>(devices, **where, log);
+    http = std::make_unique<legcal::daemon::HttpServer>(devices, server, **where, log);
     const auto bound = http->listen();
     if (!bound) {
       log->error("{}", bound.error());
@@ -123,8 +123,9 @@ int main(int argc, char** argv) {
   app.add_option("--sim-dir", a.sim_dir, "directory watched for sim hub sockets, or 'off' (overrides sim_dir)");
   app.add_option("--log-level", a.log_level, "trace | debug | info | warn | error | off (overrides log_level)");
   app.add_option("--http", a.http,
-                 "serve GET /metrics (Prometheus) on PORT (127.0.0.1), ADDR:PORT or [ADDR6]:PORT, or 'off' "
-                 "(overrides http; default off)");
+                 "serve the dashboard (/) with its API and GET /metrics (Prometheus) on PORT (127.0.0.1), "
+                 "ADDR:PORT or [ADDR6]:PORT, or 'off' (overrides http; default off); write actions need the "
+                 "token in STATE_DIR/http.token, new at each start");
   app.add_flag("--check-config", a.check_config, "validate the configuration, print the effective one, exit");
   app.set_version_flag("--version", std::string("legcald ") + legcal::version::kString);
   CLI11_PARSE(app, argc, argv);

@@ -29,7 +29,7 @@ const std::map<std::string, std::map<std::string, char>>& schema() {
 
 }  // namespace
 
-Expected<Request, BadRequest> parse_request(const std::string& line) {
+Expected<nlohmann::ordered_json, BadRequest> parse_json_strict(const std::string& text) {
   bool duplicate = false;
   std::string duplicate_key;
   std::vector<std::set<std::string>> keys;
@@ -47,22 +47,31 @@ Expected<Request, BadRequest> parse_request(const std::string& line) {
     }
     return true;
   };
-  ordered_json j = ordered_json::parse(line, cb, false);
+  ordered_json j = ordered_json::parse(text, cb, false);
   if (j.is_discarded()) {
     return make_unexpected(BadRequest{"bad_request", "not a JSON object"});
   }
   if (!j.is_object()) {
     return make_unexpected(BadRequest{"bad_request", "a request is a JSON object"});
   }
+  if (duplicate) {
+    return make_unexpected(BadRequest{"bad_request", "key '" + duplicate_key + "' given twice"});
+  }
+  return j;
+}
+
+Expected<Request, BadRequest> parse_request(const std::string& line) {
+  auto parsed = parse_json_strict(line);
+  if (!parsed) {
+    return make_unexpected(parsed.error());
+  }
+  ordered_json& j = *parsed;
   Request r;
   if (j.contains("id")) {
     if (!j["id"].is_string() && !j["id"].is_number_integer()) {
       return make_unexpected(BadRequest{"bad_request", "'id' must be a string or an integer"});
     }
     r.id = j["id"];
-  }
-  if (duplicate) {
-    return make_unexpected(BadRequest{"bad_request", "key '" + duplicate_key + "' given twice"});
   }
   if (!j.contains("cmd") || !j["cmd"].is_string()) {
     return make_unexpected(BadRequest{"bad_request", "missing string 'cmd'"});

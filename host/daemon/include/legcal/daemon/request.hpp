@@ -21,6 +21,9 @@ struct BadRequest {
   std::string message;
 };
 
+/// One JSON object with no repeated key at any depth (the HTTP side's request bodies use it too). Never throws.
+[[nodiscard]] Expected<nlohmann::ordered_json, BadRequest> parse_json_strict(const std::string& text);
+
 /// Strict: one JSON object, no repeated key at any depth, a known cmd, only that command's keys, each of its type,
 /// numbers finite and in range. Never throws, whatever the line holds.
 [[nodiscard]] Expected<Request, BadRequest> parse_request(const std::string& line);
