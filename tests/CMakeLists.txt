@@ -62,6 +62,14 @@ add_test(NAME cli.daemon_metrics COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/metrics
          $<TARGET_FILE:legcal> $<TARGET_FILE:legcal-hub-sim>)
 set_tests_properties(cli.daemon_metrics PROPERTIES TIMEOUT 120)
 
+# legcald's dashboard in Debian's chromium, headless (tests/browser/dashboard.py: the DevTools protocol on a pipe):
+# the suit appears, the meter moves, a write without the token is refused, a calibration from the page's button
+# ends verified. Skipped (77) without chromium unless LEGCAL_REQUIRE_BROWSER=1 (tools/run test sets it and installs
+# chromium). The screenshot of the run: dashboard.png in the build directory.
+add_test(NAME browser.dashboard COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/browser/dashboard.py $<TARGET_FILE:legcald>
+                                        $<TARGET_FILE:legcal-hub-sim> ${CMAKE_BINARY_DIR}/dashboard.png)
+set_tests_properties(browser.dashboard PROPERTIES LABELS browser SKIP_RETURN_CODE 77 TIMEOUT 120)
+
 # legcald end to end: the daemon, the firmware's sim board (legcal-hub-sim) on the local transport, and the CLI
 # (tests/cli/daemon.sh); the fake hub (tools/fakehub) only for the read-back mismatch the firmware cannot produce.
 foreach(c IN ITEMS plugin unplug two_suits nack drift config)

@@ -4,10 +4,10 @@
 'use strict';
 
 const TOKEN_KEY = 'legcal-token';
-const SPARK_POINTS = 120;  // the last minute at two updates a second
+const SPARK_POINTS = 1200;  // ten minutes (the longest window) at two updates a second
 const SVG_NS = 'http://www.w3.org/2000/svg';
 const VECTORS = ['l_mA', 'l_mB', 'l_nB', 'l_nC'];
-const suits = new Map();  // serial -> {el, samples, at_ms, spark: {hip: [], knee: []}, history_op}
+const suits = new Map();  // serial -> {el, samples, at_ms, spark: [], history_op}
 
 const $ = (root, sel) => root.querySelector(sel);
 const fmt = (v, d = 1) => (typeof v === 'number' && isFinite(v) ? v.toFixed(d) : '-');
@@ -42,7 +42,7 @@ function card(serial) {
     $(el, '.' + action).addEventListener('click', () => act(serial, action));
   }
   $(el, '.history-box').addEventListener('toggle', () => loadHistory(serial));
-  s = {el, samples: null, at_ms: 0, rate_hz: null, spark: {hip: [], knee: []}, history_op: -1, spark_op: -1};
+  s = {el, samples: null, at_ms: 0, rate_hz: null, spark: [], history_op: -1, spark_op: -1};
   suits.set(serial, s);
   const main = $(document, '#suits');
   const after = [...suits.keys()].sort().find((k) => k > serial);
@@ -73,29 +73,29 @@ async function act(serial, action) {
   }
 }
 
-function pushSpark(s, op, ex) {
-  if (op !== s.spark_op) {
-    s.spark = {hip: [], knee: []};
-    s.spark_op = op;
+function pushSpark(s, op) {
+  if (op.op !== s.spark_op) {
+    s.spark = [];
+    s.spark_op = op.op;
   }
-  for (const joint of ['hip', 'knee']) {
-    const score = ex && ex.available && ex[joint] ? ex[joint].score : null;
-    s.spark[joint].push(score);
-    if (s.spark[joint].length > SPARK_POINTS) s.spark[joint].shift();
-  }
+  const ex = op.excitation || {};
+  if (!ex.available) return;
+  s.spark.push({t: op.elapsed_s, hip: ex.hip ? ex.hip.score : 0, knee: ex.knee ? ex.knee.score : 0});
+  if (s.spark.length > SPARK_POINTS) s.spark.shift();
 }
 
-function drawSpark(s, target) {
+// Excitation over the window: x is the window's time (0 to its length), y the meter's score (0 to 1).
+function drawSpark(s, op) {
   const g = $(s.el, '.spark');
   g.replaceChildren();
   const y = (v) => 38 - 36 * Math.min(Math.max(v, 0), 1);
+  const span = Math.max(op.window_s || 0, ...s.spark.map((p) => p.t), 1e-3);
+  const target = (op.excitation || {}).target;
   if (typeof target === 'number') {
     g.append(svg('line', {x1: 0, x2: 240, y1: y(target), y2: y(target), class: 'spark-target'}));
   }
   for (const joint of ['hip', 'knee']) {
-    const pts = s.spark[joint]
-                    .map((v, i) => (v === null ? null : (i * 240 / (SPARK_POINTS - 1)).toFixed(1) + ',' + y(v).toFixed(1)))
-                    .filter((p) => p !== null);
+    const pts = s.spark.map((p) => (240 * p.t / span).toFixed(1) + ',' + y(p[joint]).toFixed(1));
     if (pts.length) g.append(svg('polyline', {points: pts.join(' '), class: 'spark-' + joint}));
   }
 }
@@ -157,9 +157,9 @@ function drawLeg(el, r) {
     g.append(svg('text', {x: 0, y: 100, class: 'leg-none', 'text-anchor': 'middle'}, 'no result yet'));
     return;
   }
-  const k = 1000;  // px per m
   const thigh = sub(r.l_mB, r.l_nB);  // hip centre to knee centre
   const L = norm(thigh) || 1e-6;
+  const k = 280 / L;  // px per m: the thigh is 280 px
   const along = dot(r.l_mB, thigh) / L;
   const off = Math.sqrt(Math.max(norm(r.l_mB) ** 2 - along ** 2, 0));
   const sd = (name) => (r.std && r.std[name] ? 2 * norm(r.std[name]) : 0);
@@ -169,7 +169,7 @@ function drawLeg(el, r) {
   const A = [0.6 * norm(r.l_mA) * k, -0.8 * norm(r.l_mA) * k];
   const C = [0.6 * norm(r.l_nC) * k, knee[1] + 0.8 * norm(r.l_nC) * k];
   g.append(svg('line', {x1: hip[0], y1: hip[1], x2: knee[0], y2: knee[1], class: 'bone'}));
-  g.append(svg('line', {x1: knee[0], y1: knee[1], x2: 0, y2: knee[1] + 0.4 * k, class: 'bone'}));
+  g.append(svg('line', {x1: knee[0], y1: knee[1], x2: 0, y2: knee[1] + 200, class: 'bone'}));
   for (const [p, q] of [[hip, A], [hip, B], [knee, C]]) {
     g.append(svg('line', {x1: p[0], y1: p[1], x2: q[0], y2: q[1], class: 'arm'}));
   }
@@ -236,8 +236,8 @@ function update(st) {
     m.dataset.score = j ? String(score) : '';
     $(m, '.advice').textContent = j ? (j.hint || (j.sufficient ? 'enough movement' : '')) : 'no data yet';
   }
-  if (op.state === 'collecting') pushSpark(s, op.op, ex);
-  drawSpark(s, ex.target);
+  if (op.state === 'collecting') pushSpark(s, op);
+  drawSpark(s, op);
   const outcome = resultOf(st);
   drawResult(el, outcome);
   drawLeg(el, outcome ? outcome.result : null);
