@@ -62,6 +62,11 @@ add_test(NAME cli.daemon_metrics COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/metrics
          $<TARGET_FILE:legcal> $<TARGET_FILE:legcal-hub-sim>)
 set_tests_properties(cli.daemon_metrics PROPERTIES TIMEOUT 120)
 
+# The dashboard's HTTP API without a browser: the token, the status JSON, and what the write actions refuse.
+add_test(NAME cli.dashboard_api COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/dashboard_api.sh $<TARGET_FILE:legcald>
+         $<TARGET_FILE:legcal> $<TARGET_FILE:legcal-hub-sim>)
+set_tests_properties(cli.dashboard_api PROPERTIES TIMEOUT 120)
+
 # legcald's dashboard in Debian's chromium, headless (tests/browser/dashboard.py: the DevTools protocol on a pipe):
 # the suit appears, the meter moves, a write without the token is refused, a calibration from the page's button
 # ends verified. Skipped (77) without chromium unless LEGCAL_REQUIRE_BROWSER=1 (tools/run test sets it and installs

@@ -226,7 +226,7 @@ def main():
         if len(seen) < 2:
             raise Failure(f"the excitation meter did not move during the window: {sorted(seen)}")
         wait_for("the calibration to finish",
-                 lambda: browser.js(f"{card}.dataset.state") in ("done", "failed", "cancelled"), 30)
+                 lambda: browser.js(f"{card}.dataset.state") in ("done", "failed", "idle"), 30)
         outcome = wait_for("the outcome on the page", lambda: browser.js(
             f"{card}.querySelector('.outcome').textContent.startsWith('op 1:') && "
             f"{card}.querySelector('.outcome').dataset.outcome"), 5)

@@ -145,6 +145,7 @@ struct HttpServer::Impl {
   std::mutex mu;
   std::condition_variable cv;
   bool stopping = false;
+  bool loopback = false;
 
   /// The control socket's answer to one request: the same JSON as the CLI gets (the last line; the commands
   /// used here answer in one line).
@@ -176,6 +177,23 @@ struct HttpServer::Impl {
       return true;
     }
     return req.get_header_value("Origin") == "http://" + req.get_header_value("Host");
+  }
+
+  /// On a loopback address, only requests naming this server by a loopback name: a page of another site whose
+  /// name an attacker points at 127.0.0.1 (DNS rebinding) sends its own name as Host and is refused. On another
+  /// address (the config's choice) any name may reach the server, so there is no list to check against.
+  bool host_ok(const httplib::Request& req) const {
+    if (!loopback) {
+      return true;
+    }
+    const std::string host = req.get_header_value("Host");
+    const std::string port = ":" + std::to_string(where.port);
+    for (const char* name : {"127.0.0.1", "localhost", "[::1]"}) {
+      if (host == std::string(name) + port) {
+        return true;
+      }
+    }
+    return false;
   }
 
   bool authorised(const httplib::Request& req, httplib::Response& res) const {
@@ -220,6 +238,14 @@ Expected<int, std::string> HttpServer::listen() {
     return make_unexpected(wrote.error());
   }
 
+  m.loopback = m.where.host == "::1" || m.where.host.compare(0, 4, "127.") == 0;
+  m.server.set_pre_routing_handler([&m](const httplib::Request& req, httplib::Response& res) {
+    if (m.host_ok(req)) {
+      return httplib::Server::HandlerResponse::Unhandled;
+    }
+    json_error(res, 421, "misdirected", "this server answers to 127.0.0.1, localhost or [::1] only");
+    return httplib::Server::HandlerResponse::Handled;
+  });
   m.server.new_task_queue = [] { return new httplib::ThreadPool(kWorkerThreads); };
   m.server.set_payload_max_length(kMaxBodyBytes);
   m.server.set_read_timeout(5, 0);
