@@ -44,8 +44,8 @@ if(LEGCAL_FUZZ)
   add_subdirectory(fuzz)
 else()
   foreach(t IN ITEMS fuzz_hid_report fuzz_can_reassembly fuzz_recording_reader fuzz_csv_reader fuzz_local_transport
-                 fuzz_control_request fuzz_daemon_config fuzz_hub_commands fuzz_hidraw_sysfs fuzz_xio_csv
-                 fuzz_qmt_arrays)
+                 fuzz_control_request fuzz_http_action fuzz_daemon_config fuzz_hub_commands fuzz_hidraw_sysfs
+                 fuzz_xio_csv fuzz_qmt_arrays)
     add_test(NAME fuzz.${t} COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/run_fuzz.sh ${t} --bin
                                     ${CMAKE_CURRENT_BINARY_DIR}/fuzz/${t})
     set_tests_properties(fuzz.${t} PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 180)

@@ -4,7 +4,7 @@
 # status answer (the same JSON as `legcal status --json`), and what the write actions refuse: no or a wrong token
 # (401), another Origin (403), another Host on loopback (421), bodies that are not one strict JSON object or carry a
 # key the action does not take (400), an unknown device (404), an oversized body (413), other methods and paths
-# (4xx); legcald keeps serving after all of it. One simulated suit, virtual hub time.
+# (4xx); legcald keeps serving after all of it. One simulated suit, virtual hub time, no plug-in calibration.
 # usage: dashboard_api.sh LEGCALD LEGCAL HUB_SIM
 set -euo pipefail
 legcald="$1" legcal="$2" hub_sim="$3"
@@ -23,7 +23,7 @@ fail() {
 }
 mkdir -p "$dir/sim" "$dir/state"
 export LEGCAL_SOCKET="$dir/legcald.sock"
-printf 'control_socket = %s\nstate_dir = %s\nsim_dir = %s\nusb = false\nscan_interval_ms = 100\nwindow_s = 6\nhttp = 0\n' \
+printf 'control_socket = %s\nstate_dir = %s\nsim_dir = %s\nusb = false\nscan_interval_ms = 100\nwindow_s = 6\nhttp = 0\ncalibrate_on_connect = false\n' \
   "$LEGCAL_SOCKET" "$dir/state" "$dir/sim" >"$dir/legcald.conf"
 start_daemon() {
   : >"$dir/legcald.log"
@@ -69,7 +69,6 @@ serial=da5b00a1
   --nv "$dir/hub.nv" >"$dir/hub.log" 2>&1 &
 pids+=($!)
 "$legcal" devices --wait-for 1 --timeout 20 >/dev/null || fail "the suit did not appear"
-"$legcal" calibrate --attach --device "$serial" --quiet >/dev/null || true  # the plug-in window, whatever its end
 
 # /api/status is the control socket's status answer: the same keys, per device, as `legcal status --json`.
 expect 200 GET /api/status

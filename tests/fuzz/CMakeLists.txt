@@ -5,7 +5,8 @@
 # the tests that share those libraries keep running uninstrumented code. Each target runs for a bounded time through
 # tests/fuzz/run_fuzz.sh as the test fuzz.<target>.
 set(LEGCAL_FUZZ_TARGETS fuzz_hid_report fuzz_can_reassembly fuzz_recording_reader fuzz_csv_reader fuzz_local_transport
-    fuzz_control_request fuzz_daemon_config fuzz_hub_commands fuzz_hidraw_sysfs fuzz_xio_csv fuzz_qmt_arrays)
+    fuzz_control_request fuzz_http_action fuzz_daemon_config fuzz_hub_commands fuzz_hidraw_sysfs fuzz_xio_csv
+    fuzz_qmt_arrays)
 # The imported targets the copies link, visible here.
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(nlohmann_json 3 REQUIRED)
@@ -87,6 +88,9 @@ set(_daemon ${PROJECT_SOURCE_DIR}/host/daemon)
 target_sources(fuzz_control_request PRIVATE ${_daemon}/src/request.cpp)
 target_include_directories(fuzz_control_request PRIVATE ${_daemon}/include)
 target_link_libraries(fuzz_control_request PRIVATE nlohmann_json::nlohmann_json)
+target_sources(fuzz_http_action PRIVATE ${_daemon}/src/request.cpp)
+target_include_directories(fuzz_http_action PRIVATE ${_daemon}/include)
+target_link_libraries(fuzz_http_action PRIVATE nlohmann_json::nlohmann_json)
 target_sources(fuzz_daemon_config PRIVATE ${_daemon}/src/config.cpp ${_daemon}/src/http_listen.cpp
                                           ${PROJECT_SOURCE_DIR}/host/session/src/drift_monitor.cpp)
 target_include_directories(fuzz_daemon_config PRIVATE ${_daemon}/include ${PROJECT_SOURCE_DIR}/host/session/include

@@ -94,6 +94,18 @@ requests = {
 for name, line in requests.items():
     write("fuzz_control_request", name, (line + "\n").encode())
 
+# Dashboard write actions: the action byte (0 calibrate, 1 push, 2 cancel, 3 an unknown one) and the POST body.
+actions = {
+    "calibrate_empty": b"\x00",
+    "calibrate_body": b'\x00{"window_s":20,"push":false}',
+    "calibrate_follow": b'\x00{"follow":true}',
+    "push_key": b'\x01{"window_s":20}',
+    "cancel_duplicate": b'\x02{"a":1,"a":2}',
+    "unknown_action": b"\x03",
+}
+for name, data in actions.items():
+    write("fuzz_http_action", name, data)
+
 # Config files: the shipped example, and one with every kind of value.
 with open(os.path.join(ROOT, "host/daemon/dist/legcald.conf"), "rb") as f:
     write("fuzz_daemon_config", "dist_example", f.read())

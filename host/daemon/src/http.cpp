@@ -149,9 +149,10 @@ struct HttpServer::Impl {
 
   /// The control socket's answer to one request: the same JSON as the CLI gets (the last line; the commands
   /// used here answer in one line).
-  ordered_json control_answer(const ordered_json& request) {
+  ordered_json control_answer(const ordered_json& request) { return control_line(request.dump()); }
+  ordered_json control_line(const std::string& request) {
     std::string last;
-    control.handle_line(request.dump(), [&](const std::string& line) {
+    control.handle_line(request, [&](const std::string& line) {
       last = line;
       return true;
     });
@@ -302,23 +303,13 @@ Expected<int, std::string> HttpServer::listen() {
                     return;
                   }
                   const std::string cmd = req.matches[2].str();
-                  ordered_json r = {{"cmd", cmd}, {"device", req.matches[1].str()}};
-                  if (!req.body.empty()) {
-                    const auto body = parse_json_strict(req.body);
-                    if (!body) {
-                      json_error(res, 400, body.error().code, body.error().message);
-                      return;
-                    }
-                    for (auto it = body->begin(); it != body->end(); ++it) {
-                      if (cmd != "calibrate" || (it.key() != "window_s" && it.key() != "push")) {
-                        json_error(res, 400, "bad_request", "unknown key '" + it.key() + "' for " + cmd);
-                        return;
-                      }
-                      r[it.key()] = *it;
-                    }
+                  const auto line = http_action_line(cmd, req.matches[1].str(), req.body);
+                  if (!line) {
+                    json_error(res, 400, line.error().code, line.error().message);
+                    return;
                   }
                   m.log->info("http: {} {} from {}", cmd, req.matches[1].str(), req.remote_addr);
-                  m.answer(res, m.control_answer(r));
+                  m.answer(res, m.control_line(*line));
                 });
   m.server.set_error_handler([](const httplib::Request&, httplib::Response& res) {
     if (res.body.empty()) {

@@ -115,4 +115,30 @@ Expected<Request, BadRequest> parse_request(const std::string& line) {
   return r;
 }
 
+Expected<std::string, BadRequest> http_action_line(const std::string& action, const std::string& device,
+                                                   const std::string& body) {
+  if (action != "calibrate" && action != "push" && action != "cancel") {
+    return make_unexpected(BadRequest{"unknown_command", "unknown action '" + action + "'"});
+  }
+  ordered_json r = {{"cmd", action}, {"device", device}};
+  if (!body.empty()) {
+    auto parsed = parse_json_strict(body);
+    if (!parsed) {
+      return make_unexpected(parsed.error());
+    }
+    for (auto it = parsed->begin(); it != parsed->end(); ++it) {
+      if (action != "calibrate" || (it.key() != "window_s" && it.key() != "push")) {
+        return make_unexpected(BadRequest{"bad_request", "unknown key '" + it.key() + "' for " + action});
+      }
+      r[it.key()] = *it;
+    }
+  }
+  std::string line = r.dump();
+  const auto checked = parse_request(line);
+  if (!checked) {
+    return make_unexpected(checked.error());
+  }
+  return line;
+}
+
 }  // namespace legcal::daemon

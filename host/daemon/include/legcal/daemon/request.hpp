@@ -28,4 +28,11 @@ struct BadRequest {
 /// numbers finite and in range. Never throws, whatever the line holds.
 [[nodiscard]] Expected<Request, BadRequest> parse_request(const std::string& line);
 
+/// The dashboard's write actions (POST /api/devices/DEVICE/ACTION with an optional JSON body) as a control request
+/// line: ACTION is calibrate, push or cancel; the body is empty or one strict JSON object whose keys the action
+/// takes (calibrate: window_s and push; the others: none), so no action can follow an operation (the HTTP side
+/// never blocks on one). The line is checked by parse_request, so every rule of the socket holds. Never throws.
+[[nodiscard]] Expected<std::string, BadRequest> http_action_line(const std::string& action, const std::string& device,
+                                                                 const std::string& body);
+
 }  // namespace legcal::daemon
