@@ -114,7 +114,7 @@ expect 404 POST /api/devices/0123/calibrate -d '' "${auth[@]}"
 head -c 5000 /dev/zero | tr '\0' ' ' >"$dir/big"
 expect 413 POST "$cal" "${auth[@]}" --data-binary "@$dir/big"
 for m in "DELETE /api/status" "PUT $cal" "GET $cal" "POST /api/status" "GET /../state/http.token" \
-  "GET /api/devices/../../etc/passwd" "GET /http.token" "POST /api/devices/$serial/solve"; do
+  "GET /api/devices/../../etc/passwd" "GET /http.token" "GET /app_js" "GET /index.html/" "POST /api/devices/$serial/solve"; do
   # shellcheck disable=SC2086 # method and path
   code="$(req $m -d '' "${auth[@]}")" || fail "$m: curl failed"
   [[ "$code" == 4?? ]] || fail "$m: status $code, want 4xx"

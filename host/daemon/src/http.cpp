@@ -259,12 +259,16 @@ Expected<int, std::string> HttpServer::listen() {
     res.set_content(m.metrics.render(m.devices.sessions()), kMetricsType);
   });
   for (const WebAsset& a : web_assets()) {
-    const std::string path = a.path;
+    // cpp-httplib's routes are regular expressions: the file name's dots matched literally.
+    std::string path;
+    for (const char* c = a.path; *c != '\0'; ++c) {
+      path += *c == '.' ? std::string("\\.") : std::string(1, *c);
+    }
     const auto serve = [a](const httplib::Request&, httplib::Response& res) {
       res.set_content(reinterpret_cast<const char*>(a.data), a.size, a.content_type);
     };
     m.server.Get(path, serve);
-    if (path == "/index.html") {
+    if (std::string(a.path) == "/index.html") {
       m.server.Get("/", serve);
     }
   }

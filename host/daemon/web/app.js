@@ -269,11 +269,7 @@ async function loadHistory(serial) {
 
 function render(answer) {
   if (!answer.ok) return;
-  const seen = new Set();
-  for (const st of answer.status) {
-    update(st);
-    seen.add(st.serial);
-  }
+  for (const st of answer.status) update(st);
   $(document, '#count').textContent = answer.status.length + ' suit' + (answer.status.length === 1 ? '' : 's');
 }
 
