@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """legcald's dashboard in a real browser: Debian's chromium, headless, driven over the DevTools protocol on a pipe
 (--remote-debugging-pipe: NUL-terminated JSON on fds 3 and 4; only the standard library here). legcald serves the
-page (http = 127.0.0.1:0; no calibration on connect) and one simulated suit (legcal-hub-sim, real time at 2x) is
+page (http = 127.0.0.1:0; no calibration on connect) and one simulated suit (legcal-hub-sim, real time) is
 plugged in while the page is open. Checked on the page: the suit's card appears, a write without the token is
 refused (401; with the token but another Origin 403; the page's button sends nothing), and after the token is pasted
 into the page a calibration started with its button shows its excitation meter moving during the window and ends
@@ -156,11 +156,13 @@ def main():
         os.makedirs(os.path.join(work, "sim"))
         sock = os.path.join(work, "legcald.sock")
         # The push path is tested with a gate at 20 cm: the hub's own fusion on the simulated wearer leaves a
-        # misfit whose honest 2 sigma is several centimetres (as in the daemon tests).
+        # misfit whose honest 2 sigma is several centimetres (as in the daemon tests). A hub in real time on a
+        # loaded machine overruns now and then (tens of samples): those gaps are interpolated instead of
+        # restarting the window, so the window ends in its 6 s whatever else the machine runs.
         with open(os.path.join(work, "legcald.conf"), "w") as f:
             f.write(f"control_socket = {sock}\nstate_dir = {work}/state\nsim_dir = {work}/sim\nusb = false\n"
                     "window_s = 6\nscan_interval_ms = 100\nhttp = 127.0.0.1:0\ngate_max_2sigma_m = 0.2\n"
-                    "calibrate_on_connect = false\n")
+                    "calibrate_on_connect = false\nmax_interpolated_gap = 100\n")
         log = open(log_path, "w")
         procs.append(subprocess.Popen([legcald, "--config", os.path.join(work, "legcald.conf")], stdout=log,
                                       stderr=subprocess.STDOUT))
@@ -178,10 +180,10 @@ def main():
                  lambda: browser.js("document.querySelector('#live') && "
                                     "document.querySelector('#live').textContent") == "live", 10)
 
-        # Plug in a suit: real time at 2x (a 6 s window in 3 s), so the page sees the window fill.
+        # Plug in a suit in real time (a 6 s window: a dozen updates on the page while it fills).
         procs.append(subprocess.Popen([hub_sim, "--hid-socket", os.path.join(work, "sim", "dash.hid.sock"), "--serial",
                                        "0x" + SERIAL, "--seed", "3", "--noise", "none", "--time", "real", "--speed",
-                                       "2", "--nv", os.path.join(work, "hub.nv")], stdout=subprocess.DEVNULL,
+                                       "1", "--nv", os.path.join(work, "hub.nv")], stdout=subprocess.DEVNULL,
                                       stderr=subprocess.STDOUT))
         card = f"document.querySelector('.suit[data-serial=\"{SERIAL}\"]')"
         wait_for("the suit's card", lambda: browser.js(f"!!{card} && {card}.dataset.connected === 'true'"), 15)
@@ -215,7 +217,7 @@ def main():
                  "c.querySelector('.meter[data-joint=\"hip\"]').dataset.score, "
                  "c.querySelector('.meter[data-joint=\"knee\"]').dataset.score]; })()")
         seen = set()
-        end = time.monotonic() + 30
+        end = time.monotonic() + 45
         while time.monotonic() < end:
             state, op, hip, knee = browser.js(meter)
             if op == "1" and state == "collecting" and hip != "":
@@ -226,7 +228,7 @@ def main():
         if len(seen) < 2:
             raise Failure(f"the excitation meter did not move during the window: {sorted(seen)}")
         wait_for("the calibration to finish",
-                 lambda: browser.js(f"{card}.dataset.state") in ("done", "failed", "idle"), 30)
+                 lambda: browser.js(f"{card}.dataset.state") in ("done", "failed", "idle"), 60)
         outcome = wait_for("the outcome on the page", lambda: browser.js(
             f"{card}.querySelector('.outcome').textContent.startsWith('op 1:') && "
             f"{card}.querySelector('.outcome').dataset.outcome"), 5)
