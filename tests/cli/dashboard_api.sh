@@ -4,7 +4,7 @@
 # status answer (the same JSON as `legcal status --json`), and what the write actions refuse: no or a wrong token
 # (401), another Origin (403), another Host on loopback (421), bodies that are not one strict JSON object or carry a
 # key the action does not take (400), an unknown device (404), an oversized body (413), other methods and paths
-# (4xx); legcald keeps serving after all of it. One simulated suit, virtual hub time, no plug-in calibration.
+# (4xx), an oversized header or an unknown method (4xx); legcald keeps serving after all of it. One simulated suit, virtual hub time, no plug-in calibration.
 # usage: dashboard_api.sh LEGCALD LEGCAL HUB_SIM
 set -euo pipefail
 legcald="$1" legcal="$2" hub_sim="$3"
@@ -119,6 +119,15 @@ for m in "DELETE /api/status" "PUT $cal" "GET $cal" "POST /api/status" "GET /../
   code="$(req $m -d '' "${auth[@]}")" || fail "$m: curl failed"
   [[ "$code" == 4?? ]] || fail "$m: status $code, want 4xx"
 done
+# Malformed HTTP: a header over cpp-httplib's limit, an unknown method.
+big="$(head -c 20000 /dev/zero | tr '\0' a)"
+for opts in "-H X-Big:$big" "-X FOO"; do
+  # shellcheck disable=SC2086 # curl options
+  code="$(curl -sS --max-time 5 -o /dev/null -w '%{http_code}' $opts "$base/api/status")" || fail "curl failed"
+  [[ "$code" == 4?? ]] || fail "${opts:0:12}...: status $code, want 4xx"
+done
+expect 200 GET /api/status
+
 # Accepted: the socket's own commands (a new window without push, 60 s of hub time; cancelled at once).
 expect 200 POST "$cal" "${auth[@]}" --data-raw '{"window_s": 60, "push": false}'
 grep -q '"op":' "$dir/body" || fail "calibrate answered without an op: $(cat "$dir/body")"
