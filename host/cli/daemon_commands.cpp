@@ -14,6 +14,7 @@
 
 #include "commands.hpp"
 #include "legcal/daemon/client.hpp"
+#include "legcal/io/hex.hpp"
 #include "legcal/io/rec_file.hpp"
 #include "legcal/proto/messages.hpp"
 
@@ -444,10 +445,7 @@ void add_daemon_commands(CLI::App& app) {
         const std::string kind = ev.value("event", "");
         if (kind == "header") {
           std::vector<std::uint8_t> info;
-          const std::string hex = ev.value("device_info_hex", "");
-          for (std::size_t i = 0; i + 1 < hex.size(); i += 2) {
-            info.push_back(static_cast<std::uint8_t>(std::stoul(hex.substr(i, 2), nullptr, 16)));
-          }
+          (void)io::from_hex(ev.value("device_info_hex", ""), &info);  // not hex: no device in the header
           const auto d = proto::decode_payload<proto::DeviceInfo>(ev.value("device_info_version", std::uint8_t{1}),
                                                                   Span<const std::uint8_t>(info));
           proto::RecordingHeader h;
@@ -460,9 +458,10 @@ void add_daemon_commands(CLI::App& app) {
           failed = !opened;
         } else if (kind == "frame" && opened) {
           std::vector<std::uint8_t> frame;
-          const std::string hex = ev.value("frame", "");
-          for (std::size_t i = 0; i + 1 < hex.size(); i += 2) {
-            frame.push_back(static_cast<std::uint8_t>(std::stoul(hex.substr(i, 2), nullptr, 16)));
+          if (!io::from_hex(ev.value("frame", ""), &frame)) {
+            error = "the daemon sent a frame that is not hex";
+            failed = true;
+            return;
           }
           const std::uint64_t rx = ev.value("rx_us", 0ULL);
           failed = !writer.append(rx > start_mono ? rx - start_mono : 0, Span<const std::uint8_t>(frame), &error);

@@ -16,6 +16,7 @@
 
 #include "legcal/link/link.hpp"
 #include "legcal/sim/simulator.hpp"
+#include "temp_dir.hpp"
 
 namespace legcal::session {
 namespace {
@@ -120,14 +121,7 @@ proto::SampleFrame sample(std::uint32_t seq, std::uint64_t ts_us) {
   return s;
 }
 
-struct TempDir {
-  TempDir() {
-    char tmpl[] = "/tmp/legcal_session_test_XXXXXX";
-    path = ::mkdtemp(tmpl);
-  }
-  ~TempDir() { (void)std::system(("rm -rf '" + path + "'").c_str()); }
-  std::string path;
-};
+using test::TempDir;
 
 class SessionTest : public ::testing::Test {
  protected:

@@ -27,7 +27,7 @@ target_link_libraries(legcal_calib_bench PRIVATE legcal_host_calib legcal_sim be
 # legcal_device_bench: plug-in calibration accuracy through legcald and legcal-hub-sim processes, per motion,
 # seed and hub fusion (tools/run bench-device).
 add_executable(legcal_device_bench device_bench.cpp)
-target_link_libraries(legcal_device_bench PRIVATE legcal_daemon_client Eigen3::Eigen CLI11::CLI11 legcal::version legcal_warnings)
+target_link_libraries(legcal_device_bench PRIVATE legcal_daemon_client legcal_host_io Eigen3::Eigen CLI11::CLI11 legcal::version legcal_warnings)
 
 # legcal_drift_bench: the drift watch on simulated walking, offline (tools/run bench-drift).
 add_executable(legcal_drift_bench drift_bench.cpp)

@@ -40,6 +40,7 @@
 #include <unistd.h>
 
 #include "legcal/daemon/client.hpp"
+#include "legcal/io/hex.hpp"
 #include "legcal/version.hpp"
 
 namespace {
@@ -127,18 +128,12 @@ ordered_json ask(const Daemon& d, const ordered_json& req, int timeout_ms = 3000
   }
 }
 
-std::string serial_hex(std::uint64_t s) {
-  char b[17];
-  std::snprintf(b, sizeof b, "%016llx", static_cast<unsigned long long>(s));
-  return b;
-}
-
 pid_t spawn_hub(const std::string& hub_sim, const Daemon& d, const Case& c, const std::string& truth) {
   std::vector<std::string> args = {hub_sim,
                                    "--hid-socket",
-                                   d.dir + "/sim/" + serial_hex(c.serial) + ".hid.sock",
+                                   d.dir + "/sim/" + legcal::io::serial_text(c.serial) + ".hid.sock",
                                    "--serial",
-                                   "0x" + serial_hex(c.serial),
+                                   "0x" + legcal::io::serial_text(c.serial),
                                    "--time",
                                    "virtual",
                                    "--seed",
@@ -159,7 +154,7 @@ pid_t spawn_hub(const std::string& hub_sim, const Daemon& d, const Case& c, cons
   }
   const pid_t pid = ::fork();
   if (pid == 0) {
-    const std::string log = d.dir + "/" + serial_hex(c.serial) + ".hub.log";
+    const std::string log = d.dir + "/" + legcal::io::serial_text(c.serial) + ".hub.log";
     const int fd = ::open(log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
     if (fd >= 0) {
       ::dup2(fd, 1);
@@ -226,9 +221,9 @@ Result run_case(const std::string& hub_sim, const Daemon& d, const Case& c, doub
   Result r;
   r.c = c;
   const auto t0 = Clock::now();
-  const std::string truth = d.dir + "/" + serial_hex(c.serial) + ".truth.json";
+  const std::string truth = d.dir + "/" + legcal::io::serial_text(c.serial) + ".truth.json";
   const pid_t hub = spawn_hub(hub_sim, d, c, truth);
-  const std::string id = serial_hex(c.serial);
+  const std::string id = legcal::io::serial_text(c.serial);
   // Wait for the device, then follow the calibration legcald opened on connection to its end.
   bool seen = false;
   while (!seen && Clock::now() - t0 < std::chrono::duration<double>(timeout_s)) {

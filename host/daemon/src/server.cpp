@@ -14,6 +14,7 @@
 
 #include "legcal/daemon/daemon.hpp"
 #include "legcal/daemon/request.hpp"
+#include "legcal/io/hex.hpp"
 #include "legcal/io/rec_file.hpp"
 #include "legcal/proto/messages.hpp"
 #include "legcal/version.hpp"
@@ -49,17 +50,6 @@ bool send_all(int fd, const std::string& s) {
     done += static_cast<std::size_t>(n);
   }
   return true;
-}
-
-std::string hex(const std::vector<std::uint8_t>& b) {
-  static const char* kDigits = "0123456789abcdef";
-  std::string s;
-  s.reserve(2 * b.size());
-  for (const std::uint8_t v : b) {
-    s.push_back(kDigits[v >> 4U]);
-    s.push_back(kDigits[v & 0xFU]);
-  }
-  return s;
 }
 
 }  // namespace
@@ -404,7 +394,7 @@ void ControlServer::handle_line(const std::string& line, const std::function<boo
     info_bytes.resize(n ? *n : 0);
     if (!event("header", {{"device", session::serial_text(s->serial())},
                           {"device_info_version", proto::MessageTraits<proto::DeviceInfo>::kVersion},
-                          {"device_info_hex", hex(info_bytes)},
+                          {"device_info_hex", io::to_hex(info_bytes)},
                           {"start_unix_us", link::unix_now_us()},
                           {"start_mono_us", link::mono_now_us()}})) {
       return;
@@ -423,7 +413,7 @@ void ControlServer::handle_line(const std::string& line, const std::function<boo
         batch.swap(tap->frames);
       }
       for (const auto& [rx, frame] : batch) {
-        if (!event("frame", {{"rx_us", rx}, {"frame", hex(frame)}})) {
+        if (!event("frame", {{"rx_us", rx}, {"frame", io::to_hex(frame)}})) {
           alive = false;
           break;
         }

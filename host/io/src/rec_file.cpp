@@ -7,6 +7,7 @@
 #include <fstream>
 #include <iterator>
 
+#include "legcal/io/hex.hpp"
 #include "legcal/proto/frame.hpp"
 #include "legcal/proto/messages.hpp"
 #include "legcal/version.hpp"
@@ -205,9 +206,9 @@ Expected<Recording, std::string> rec_to_csv(const RecFile& rec, ExportStats* sta
     return fail("the recording has no SampleFrame");
   }
   char buf[160];
-  std::snprintf(buf, sizeof buf, "legcal export: device serial %016llx, firmware %u.%u.%u, protocol %u, %u Hz",
-                static_cast<unsigned long long>(dev.serial), dev.fw_major, dev.fw_minor, dev.fw_patch,
-                dev.protocol_version, dev.sample_rate_hz);
+  std::snprintf(buf, sizeof buf, "legcal export: device serial %s, firmware %u.%u.%u, protocol %u, %u Hz",
+                serial_text(dev.serial).c_str(), dev.fw_major, dev.fw_minor, dev.fw_patch, dev.protocol_version,
+                dev.sample_rate_hz);
   out.comments.emplace_back(buf);
   std::snprintf(buf, sizeof buf, "recording start_unix_us %llu; samples %zu, lost %zu, truncated tail %zu bytes",
                 static_cast<unsigned long long>(rec.header.start_unix_us), st.samples, st.lost_samples,

@@ -16,6 +16,7 @@
 
 #include "legcal/firmware/storage/lever_arm_store.hpp"
 #include "legcal/hal/linux/file_nv_storage.hpp"
+#include "legcal/util/hex.hpp"
 
 namespace legcal::firmware::boards {
 namespace {
@@ -123,8 +124,8 @@ std::uint64_t serial_from_seed(std::uint64_t seed) noexcept {
 }
 
 std::string serial_hex(std::uint64_t serial) {
-  char buf[17];
-  std::snprintf(buf, sizeof buf, "%016llx", static_cast<unsigned long long>(serial));
+  char buf[kSerialHexDigits + 1];
+  (void)legcal::serial_hex(serial, Span<char>(buf));
   return buf;
 }
 

@@ -10,6 +10,11 @@
 // Threading: attach/on_packet/tick/detach are called by the device's connection thread, which is the only one to
 // touch the Link; control calls (start_calibration, status, ...) come from any thread and only record requests,
 // which the next tick carries out. One mutex guards the state; a condition variable tells followers about changes.
+//
+// The Session keeps the orchestration (the connection, the operation's lifecycle, the status) and owns one room a
+// job: CommandChannel (queue, retries, timeouts), SampleIngest (sequence gaps, clock jumps), WindowAssembler (the
+// window and its meter), History (the state file's document), a Solver (the pipeline worker); the JSON forms are in
+// status_json.hpp and the record's in record.hpp.
 #pragma once
 
 #include <condition_variable>
@@ -24,13 +29,20 @@
 #include <nlohmann/json.hpp>
 
 #include "legcal/host/calibration.hpp"
+#include "legcal/io/hex.hpp"
 #include "legcal/io/recording.hpp"
 #include "legcal/link/link.hpp"
-#include "legcal/proto/frame.hpp"
 #include "legcal/proto/messages.hpp"
 #include "legcal/session/clock_sync.hpp"
+#include "legcal/session/command_channel.hpp"
 #include "legcal/session/drift_monitor.hpp"
 #include "legcal/session/excitation.hpp"
+#include "legcal/session/history.hpp"
+#include "legcal/session/ingest.hpp"
+#include "legcal/session/record.hpp"
+#include "legcal/session/solver.hpp"
+#include "legcal/session/status_json.hpp"
+#include "legcal/session/window.hpp"
 
 namespace legcal::session {
 
@@ -56,38 +68,6 @@ struct SessionConfig {
   }();
 };
 
-/// The solver behind a session: run_pipeline on a worker thread in the daemon, a canned answer in unit tests.
-struct SolveOutput {
-  bool input_ok = false;
-  std::string error;  ///< input problem when !input_ok
-  host::PipelineResult<double> result;
-  nlohmann::ordered_json json;  ///< host::result_to_json of the result
-};
-class Solver {
- public:
-  virtual ~Solver() = default;
-  virtual void submit(io::Recording rec) = 0;
-  /// The result once the last submit has finished.
-  [[nodiscard]] virtual std::optional<SolveOutput> poll() = 0;
-};
-/// host::run_pipeline on its own thread (one solve at a time per session).
-[[nodiscard]] std::unique_ptr<Solver> make_pipeline_solver(const host::PipelineOptions<double>& options);
-
-/// Reads and writes the per-device state file (state_dir/<serial as 16 hex digits>.json) atomically.
-class HistoryStore {
- public:
-  explicit HistoryStore(std::string state_dir) : dir_(std::move(state_dir)) {}
-  /// The stored document, or an empty object if there is none; a file that does not parse is moved aside to
-  /// .corrupt (and reported in *warning) rather than overwritten.
-  [[nodiscard]] nlohmann::ordered_json load(std::uint64_t serial, std::string* warning) const;
-  [[nodiscard]] bool save(std::uint64_t serial, const nlohmann::ordered_json& doc, std::string* error) const;
-  [[nodiscard]] std::string path_for(std::uint64_t serial) const;
-  [[nodiscard]] const std::string& dir() const noexcept { return dir_; }
-
- private:
-  std::string dir_;
-};
-
 /// Frames a `record` client asked for; filled by the connection thread, drained by the client's thread.
 struct FrameTap {
   std::mutex mu;
@@ -100,15 +80,8 @@ struct FrameTap {
 enum class OpState : std::uint8_t { kIdle, kCollecting, kSolving, kPushing, kVerifying, kDone, kFailed };
 [[nodiscard]] const char* to_string(OpState s) noexcept;
 
-/// Hex of a record's 150-byte encoding (its form in files and the control API).
-[[nodiscard]] std::string record_hex(const proto::LeverArms& r);
-[[nodiscard]] nlohmann::ordered_json record_to_json(const proto::LeverArms& r);
-[[nodiscard]] nlohmann::ordered_json device_info_to_json(const proto::DeviceInfo& d);
-[[nodiscard]] std::string serial_text(std::uint64_t serial);
-/// The record a solve gives: source host, generation after the given one, lever arms, 1-sigma (NaN where
-/// unobservable) and axes.
-[[nodiscard]] proto::LeverArms make_record(const host::PipelineResult<double>& r, std::uint32_t generation,
-                                           std::uint32_t created_unix_s);
+/// A device serial as 16 hex digits (the daemon's name for a device).
+using io::serial_text;
 
 class Session {
  public:
@@ -148,43 +121,32 @@ class Session {
   [[nodiscard]] std::optional<proto::DeviceInfo> device_info() const;
 
  private:
-  enum class Purpose : std::uint8_t { kReadRecord, kStartStream, kTimeSync, kPush, kVerify };
-  struct Outstanding {
-    Purpose purpose = Purpose::kTimeSync;
-    proto::MsgId cmd = proto::MsgId::kTimeSync;
-    std::vector<std::uint8_t> seqs;  ///< every attempt's link seq: an Ack to an earlier attempt also counts
-    std::uint64_t sent_us = 0;
-    std::uint64_t deadline_us = 0;
-    std::uint32_t attempts = 0;
-  };
   enum class Answer : std::uint8_t { kAck, kNack, kTimeout };
 
   void changed_locked();
-  void send_locked(Purpose p, std::uint64_t now_us);
-  void complete_locked(Answer a, const proto::Ack* ack, const proto::Nack* nack, std::uint64_t now_us);
-  /// For a read of the record: a Nack busy with attempts left keeps o outstanding, sent again after a pause (the
-  /// hub's link had no room for the record). True when it did so.
-  bool retry_when_busy_locked(const Outstanding& o, Answer a, const proto::Nack* nack, std::uint64_t now_us);
+  void send_locked(Command c, std::uint64_t now_us);
+  void complete_locked(const Attempts& o, Answer a, const proto::Ack* ack, const proto::Nack* nack,
+                       std::uint64_t now_us);
+  /// For a read of the record: a Nack busy with attempts left keeps the command in flight, sent again after a
+  /// pause (the hub's link had no room for the record). True when it did so.
+  bool retry_when_busy_locked(const Attempts& o, Answer a, const proto::Nack* nack, std::uint64_t now_us);
   void on_sample_locked(const proto::SampleFrame& s, std::uint64_t now_us);
   void restart_window_locked(const std::string& why);
-  /// Counts a sample_seq gap of `missing` samples (0: none) by cause; hub_flags of the frame after it.
-  void attribute_gap_locked(std::uint32_t missing, std::uint8_t hub_flags);
   /// The drift watch's share of a sample (outside calibration windows) and the policy's action on a report.
-  void drift_sample_locked(const proto::SampleFrame& s, std::uint32_t missing, std::uint64_t now_us);
+  void drift_sample_locked(const proto::SampleFrame& s, std::uint32_t missing);
   void start_calibration_locked(double window_s, bool push);
-  void append_row_locked(double t_s, const std::array<io::ImuRow, io::kImuCount>& row);
   void begin_solve_locked(std::uint64_t now_us, const char* trigger);
   void on_solved_locked(SolveOutput out, std::uint64_t now_us);
+  /// The generation after the highest the device holds or was handed out.
+  [[nodiscard]] std::uint32_t next_generation_locked() const;
   void begin_push_locked(const proto::LeverArms& rec, std::uint64_t now_us);
   void finish_locked(OpState final_state, const std::string& outcome, const std::string& message, std::uint64_t now_us);
   void save_locked();
   [[nodiscard]] nlohmann::ordered_json progress_locked() const;
-  [[nodiscard]] nlohmann::ordered_json excitation_json_locked() const;
 
   const std::uint64_t serial_;
   const SessionConfig config_;
   std::unique_ptr<Solver> solver_;
-  const HistoryStore* store_;
 
   mutable std::mutex mu_;
   mutable std::condition_variable cv_;
@@ -197,8 +159,7 @@ class Session {
   std::uint32_t connections_ = 0;
   std::string last_disconnect_;
   bool streaming_ = false;
-  std::deque<Purpose> queue_;
-  std::optional<Outstanding> outstanding_;
+  CommandChannel commands_;
   std::optional<proto::LeverArms> received_record_;  ///< the last LeverArms message (GetLeverArms answer)
   std::optional<proto::LeverArms> device_record_;    ///< what the hub holds, as last read or verified
   link::LinkStats link_stats_{};                     ///< snapshot taken by the connection thread
@@ -210,23 +171,7 @@ class Session {
   std::uint32_t stream_restarts_ = 0;    ///< times the stream went silent and StartStream was sent again
 
   // Ingest.
-  proto::SeqTracker<std::uint32_t> sample_seq_{};
-  bool have_last_sample_ = false;
-  std::uint32_t last_seq_ = 0;
-  std::uint64_t last_ts_us_ = 0;
-  std::uint64_t samples_ = 0;
-  std::uint64_t lost_samples_ = 0;
-  // Where each sample_seq gap came from: the hub skipped the instants (the frame after the gap says overrun), the
-  // link lost packets meanwhile (its sequence gaps: wire, kernel or host queue), or neither: the hub had the
-  // sample but its link had no room for it (the hub's frames_not_sent).
-  std::uint64_t lost_overrun_ = 0;
-  std::uint64_t lost_link_ = 0;
-  std::uint64_t lost_unsent_ = 0;
-  std::uint64_t lost_packets_seen_ = 0;  ///< the link's lost_packets at the previous sample
-  std::string last_gap_cause_;
-  std::uint64_t interpolated_samples_ = 0;
-  std::uint64_t time_jumps_ = 0;
-  std::uint64_t late_samples_ = 0;
+  SampleIngest ingest_;
   std::uint64_t unusable_samples_ = 0;  ///< an IMU absent or its fusion not valid
   std::uint64_t bad_messages_ = 0;
   std::uint64_t stray_answers_ = 0;
@@ -242,15 +187,8 @@ class Session {
   double op_window_s_ = 30.0;
   bool pending_start_ = false;  ///< a calibration waits for a connection
   bool pending_solve_ = false;
-  std::uint32_t window_restarts_ = 0;
-  std::string last_restart_reason_;
-  io::Recording window_;
-  std::uint64_t window_start_ts_us_ = 0;
-  std::array<io::ImuRow, io::kImuCount> last_row_{};
-  ExcitationMeter meter_;
+  WindowAssembler window_;
   DriftMonitor drift_;
-  ExcitationReport excitation_;
-  std::uint64_t meter_next_ts_us_ = 0;
   std::optional<SolveOutput> solved_;
   std::optional<proto::LeverArms> pushing_;
   std::optional<proto::LeverArms> unpushed_;  ///< a solved record kept out of the device (history only)
@@ -268,7 +206,7 @@ class Session {
   std::vector<std::shared_ptr<FrameTap>> taps_;
 
   // Persistent (state file).
-  nlohmann::ordered_json doc_;
+  History history_;
 };
 
 }  // namespace legcal::session
