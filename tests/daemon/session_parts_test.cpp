@@ -272,26 +272,32 @@ TEST(WindowAssembler, AShortGapIsFilledOnTheGridWithUnitQuaternions) {
   w.restart(three_imus(proto::kCapMag), 1, "");
   EXPECT_EQ(w.add(0, rows_with(0.0, 0.0), 100.0).kind, WindowAssembler::Added::Kind::kFirst);
   EXPECT_EQ(w.add(10000, rows_with(1.0, 0.0), 100.0).kind, WindowAssembler::Added::Kind::kAppended);
-  const auto a = w.add(30000, rows_with(3.0, 0.6), 100.0);  // 1 sample missing
+  const auto a = w.add(40000, rows_with(4.0, 0.6), 100.0);  // 2 samples missing
   EXPECT_EQ(a.kind, WindowAssembler::Added::Kind::kAppended);
-  EXPECT_EQ(a.missing, 1U);
-  EXPECT_EQ(w.frames(), 4U);
-  EXPECT_EQ(w.interpolated(), 1U);
-  EXPECT_NEAR(w.elapsed_s(), 0.03, 1e-12);
+  EXPECT_EQ(a.missing, 2U);
+  EXPECT_EQ(w.frames(), 5U);
+  EXPECT_EQ(w.interpolated(), 2U);
+  EXPECT_NEAR(w.elapsed_s(), 0.04, 1e-12);
   const io::Recording rec = w.take();
   EXPECT_TRUE(w.empty());
-  ASSERT_EQ(rec.size(), 4U);
+  ASSERT_EQ(rec.size(), 5U);
   for (std::size_t k = 0; k < rec.size(); ++k) {
     EXPECT_NEAR(rec.t_s[k], 0.01 * static_cast<double>(k), 1e-12);
-    EXPECT_NEAR(rec.rows[k][0].acc_mps2[0], static_cast<double>(k), 1e-9);  // linear between 1 and 3
+    EXPECT_NEAR(rec.rows[k][0].acc_mps2[0], static_cast<double>(k), 1e-9);  // on the line from 1 to 4
     double n = 0.0;
     for (const double q : rec.rows[k][1].quat_wxyz) {
       n += q * q;
     }
     EXPECT_NEAR(n, 1.0, 1e-12);
   }
-  // The filled-in yaw is half way (nlerp of two unit quaternions 0.6 rad apart: 0.3 rad).
-  EXPECT_NEAR(2.0 * std::atan2(rec.rows[2][2].quat_wxyz[3], rec.rows[2][2].quat_wxyz[0]), 0.3, 1e-12);
+  // nlerp between unit quaternions 0.6 rad of yaw apart: the filled-in yaws increase, symmetric about 0.3 rad.
+  const auto yaw = [&](std::size_t k) {
+    return 2.0 * std::atan2(rec.rows[k][2].quat_wxyz[3], rec.rows[k][2].quat_wxyz[0]);
+  };
+  EXPECT_GT(yaw(2), 0.0);
+  EXPECT_GT(yaw(3), yaw(2));
+  EXPECT_LT(yaw(3), 0.6);
+  EXPECT_NEAR(yaw(2) + yaw(3), 0.6, 1e-12);
   EXPECT_TRUE(rec.has_imu[0] && rec.has_mag[0] && !rec.has_quat[0]);
 }
 

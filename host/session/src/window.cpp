@@ -84,12 +84,13 @@ WindowAssembler::Added WindowAssembler::add(std::uint64_t timestamp_us, const Im
   }
   added.kind = Added::Kind::kAppended;
   // A short gap: linear interpolation (normalised for the quaternion) keeps the sampling uniform, which the
-  // fixed-step filters of the pipeline need.
+  // fixed-step filters of the pipeline need. Every filled-in sample lies on the line between the two real ones.
+  const ImuRows from = last_rows_;
   for (std::uint32_t k = 1; k <= missing; ++k) {
     const double f = static_cast<double>(k) / static_cast<double>(missing + 1);
     ImuRows mid{};
     for (std::size_t i = 0; i < io::kImuCount; ++i) {
-      const io::ImuRow& a = last_rows_[i];
+      const io::ImuRow& a = from[i];
       const io::ImuRow& b = rows[i];
       double dot = 0.0;
       for (std::size_t c = 0; c < 4; ++c) {
