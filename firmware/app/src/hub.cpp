@@ -3,6 +3,7 @@
 #include <cmath>
 #include <limits>
 
+#include "legcal/calib/lever_record.hpp"
 #include "legcal/version.hpp"
 
 namespace legcal::firmware::app {
@@ -26,13 +27,6 @@ constexpr std::uint8_t kAllSlotsMask = 0x03;
     return 0;
   }
   return h >= 255.0F ? std::uint8_t{255} : static_cast<std::uint8_t>(h);
-}
-
-template <std::size_t N>
-void put(std::array<float, N>* dst, std::size_t offset, const Vec3<float>& v) noexcept {
-  for (std::size_t k = 0; k < 3; ++k) {
-    (*dst)[offset + k] = v(static_cast<Eigen::Index>(k));
-  }
 }
 
 [[nodiscard]] Vec3<float> vec(const std::array<float, 3>& a) noexcept {
@@ -291,25 +285,10 @@ void Hub::finish_recalibration() noexcept {
     return;
   }
   ++stats_.recalibrations;
-  proto::LeverArms rec;
-  rec.generation = lever_.generation + 1;
-  rec.created_unix_s = unix_time_s();
-  rec.source = proto::LeverSource::kOnHub;
-  rec.method = static_cast<std::uint8_t>(r.method);
-  rec.status = static_cast<std::uint8_t>(r.status);
-  const VecN<float, 12> x = r.lever.stacked();
-  const VecN<float, 12> sd = r.std_m.stacked();
-  for (int k = 0; k < 12; ++k) {
-    rec.lever_m[static_cast<std::size_t>(k)] = x(k);
-    // The record says "unobservable" with NaN; the solver says it with +inf.
-    rec.std_m[static_cast<std::size_t>(k)] = std::isfinite(sd(k)) ? sd(k) : std::numeric_limits<float>::quiet_NaN();
-  }
-  put(&rec.hip_axis_B, 0, r.hip_axis_b);
-  put(&rec.knee_axis_B, 0, r.knee_axis_b);
-  put(&rec.knee_axis_C, 0, r.knee_axis_c);
+  const proto::LeverArms rec = calib::lever_record(r, proto::LeverSource::kOnHub, lever_.generation + 1, unix_time_s());
   bool stored = false;
   // The solver's ok does not bound the result physically; the same bounds a pushed record must meet apply.
-  if (r.ok() && x.allFinite() && proto::first_out_of_bounds(rec) == 0) {
+  if (r.ok() && r.lever.stacked().allFinite() && proto::first_out_of_bounds(rec) == 0) {
     stored = static_cast<bool>(store_.store(rec));
     if (stored) {
       lever_ = rec;

@@ -1,36 +1,15 @@
 #include "legcal/session/record.hpp"
 
-#include <cmath>
 #include <cstdio>
-#include <limits>
 
+#include "legcal/calib/lever_record.hpp"
 #include "legcal/io/hex.hpp"
 
 namespace legcal::session {
 
 proto::LeverArms make_record(const host::PipelineResult<double>& pr, std::uint32_t generation,
                              std::uint32_t created_unix_s) {
-  const calib::CalibResult<double>& r = pr.result;
-  proto::LeverArms rec;
-  rec.generation = generation;
-  rec.created_unix_s = created_unix_s;
-  rec.source = proto::LeverSource::kHost;
-  rec.method = static_cast<std::uint8_t>(r.method);
-  rec.status = static_cast<std::uint8_t>(r.status);
-  const VecN<double, 12> l = r.lever.stacked();
-  const VecN<double, 12> s = r.std_m.stacked();
-  for (int i = 0; i < 12; ++i) {
-    rec.lever_m[static_cast<std::size_t>(i)] = static_cast<float>(l(i));
-    // The record's "unobservable" is NaN; the solver's is +inf (or the convention's excluded direction).
-    rec.std_m[static_cast<std::size_t>(i)] =
-        std::isfinite(s(i)) ? static_cast<float>(s(i)) : std::numeric_limits<float>::quiet_NaN();
-  }
-  for (int i = 0; i < 3; ++i) {
-    rec.hip_axis_B[static_cast<std::size_t>(i)] = static_cast<float>(r.hip_axis_b(i));
-    rec.knee_axis_B[static_cast<std::size_t>(i)] = static_cast<float>(r.knee_axis_b(i));
-    rec.knee_axis_C[static_cast<std::size_t>(i)] = static_cast<float>(r.knee_axis_c(i));
-  }
-  return rec;
+  return calib::lever_record(pr.result, proto::LeverSource::kHost, generation, created_unix_s);
 }
 
 std::vector<std::uint8_t> encode_record(const proto::LeverArms& r) {
