@@ -9,6 +9,7 @@
 
 #include <gtest/gtest.h>
 
+#include "legcal/sim/presets.hpp"
 #include "legcal/sim/simulator.hpp"
 
 namespace legcal {
@@ -515,6 +516,77 @@ TEST(RelativeHeading, OrientationsContradictingTheGyrosAreNotUsed) {
   const Errors e = errors(r->result, out.truth);
   EXPECT_LT(e.hip_m, 5e-3);
   EXPECT_LT(e.knee_perp_m, 5e-3);
+}
+
+/// 10 s at 100 Hz of each IMU swinging 30 deg about its own x at exactly 1 Hz (the check's block length), its gyro
+/// reading the true rate plus a constant consumer-MEMS bias (about 0.5 deg/s), its orientation the exact one, or the
+/// inverse rotation (the other convention) when inverse is set.
+std::vector<KinFrame<double>> swinging_at_one_hertz(bool inverse) {
+  std::vector<KinFrame<double>> f(1000);
+  const Vec3<double> bias_rad_s(0.006, -0.005, 0.004);
+  for (std::size_t i = 0; i < f.size(); ++i) {
+    const double t = static_cast<double>(i) / 100.0;
+    const double amp = 30.0 * M_PI / 180.0;
+    const double w = 2.0 * M_PI;
+    const double angle = amp * std::sin(w * t);
+    for (std::size_t s = 0; s < 3; ++s) {
+      f[i].imu[s].gyr_rad_s = amp * w * std::cos(w * t) * Vec3<double>::UnitX() + bias_rad_s;
+      f[i].imu[s].q_gs = Quat<double>(Eigen::AngleAxisd(inverse ? -angle : angle, Vec3<double>::UnitX()));
+    }
+  }
+  return f;
+}
+
+TEST(OrientationCheck, ASwingWhosePeriodIsTheBlockLengthAgreesWithItsGyro) {
+  // Each block starts and ends at the same orientation: its end-to-end turn is only the gyro bias's, and a ratio of
+  // that to the bias's own angle once called exact orientations contradicting (about 1, every leg swing near 1 Hz
+  // fell back to the orientation-free method).
+  const std::vector<KinFrame<double>> good = swinging_at_one_hertz(false);
+  const auto g =
+      calib::check_orientation_against_gyro<double>(Span<const KinFrame<double>>(good.data(), good.size()), 100.0);
+  ASSERT_TRUE(g.checked);
+  for (const double m : g.mismatch) {
+    EXPECT_LT(m, 0.05);
+  }
+  // The same motion with the orientations of the other convention is still caught.
+  const std::vector<KinFrame<double>> bad = swinging_at_one_hertz(true);
+  const auto b =
+      calib::check_orientation_against_gyro<double>(Span<const KinFrame<double>>(bad.data(), bad.size()), 100.0);
+  for (const double m : b.mismatch) {
+    EXPECT_GT(m, 1.0);
+  }
+}
+
+TEST(OrientationCheck, TenSecondsOfLegSwingWithGoodOrientationsAreSolvedWithThem) {
+  // The simulator's 9D orientations integrate the gyros (tilt drift 1 deg/min, a constant heading offset): they must
+  // not be refused as contradicting them, which made every method return the same orientation-free answer, tens of
+  // centimetres off, on the leg swing's first 10 s (front-back at 0.7-1 Hz, the pelvis nearly still).
+  for (const std::uint64_t seed : {11U, 12U}) {
+    sim::SimConfig c;
+    c.motion = sim::Motion::kLegSwing;
+    c.seed = seed;
+    c.duration_s = 10.0;
+    sim::apply_realistic(&c);
+    sim::apply_orientation_source(sim::OrientationSource::k9d, c.duration_s, &c.noise);
+    const sim::SimOutput out = sim::simulate(c);
+    const auto r = host::run_pipeline<double>(out.rec, host::PipelineOptions<double>());
+    ASSERT_TRUE(r.has_value()) << r.error();
+    EXPECT_NE(r->result.status, calib::CalibStatus::kOrientationContradictsGyro);
+    EXPECT_FALSE(r->result.orientation_fallback);
+    for (const double m : r->result.orientation_check.mismatch) {
+      EXPECT_LT(m, 0.25) << "seed " << seed;
+    }
+    for (const auto* j : {&r->gate.hip, &r->gate.knee}) {
+      EXPECT_NE(j->reason, calib::GateReason::kOrientationGyroMismatch) << "seed " << seed;
+    }
+    // Against the truth: the swinging knee is determined (perpendicular to its axis), and a hip the gate passes is
+    // within its stated accuracy (the pelvis barely turns, so its lever arm mostly is not: the gate must say so).
+    const Errors e = errors(r->result, out.truth);
+    EXPECT_LT(e.knee_perp_m, 0.02) << "seed " << seed;
+    if (r->gate.hip.ok()) {
+      EXPECT_LT(e.hip_m, 2.0 * r->gate.hip.accuracy_2sigma_m + 0.005) << "seed " << seed;
+    }
+  }
 }
 
 /// Knee vectors' rms error against the anatomical knee centre (the truth's l_nB, l_nC are those of a knee off its

@@ -8,6 +8,7 @@
 #include <stdexcept>
 #include <string>
 #include <utility>
+#include <vector>
 
 #include <CLI/CLI.hpp>
 #include <unistd.h>
@@ -17,6 +18,7 @@
 #include "legcal/eval/real.hpp"
 #include "legcal/eval/realistic.hpp"
 #include "legcal/eval/report.hpp"
+#include "legcal/sim/presets.hpp"
 
 namespace legcal::eval {
 namespace {
@@ -34,8 +36,19 @@ struct EvalArgs {
   std::string split = "report";
   int bodies = 3;
   std::string out;
-  std::string real_dir;  ///< --real: the real recordings' folder (empty: the default)
+  std::string real_dir;              ///< --real: the real recordings' folder (empty: the default)
+  std::vector<std::string> motions;  ///< --motions: the realistic motions to run (empty: all)
+  std::vector<double> windows_s;     ///< --windows: the realistic window lengths (empty: 10, 20 and 30 s)
+  std::vector<std::string> sources;  ///< --sources: the orientation sources (empty: 9d, 6d, mag-disturbed)
 };
+
+std::string joined(const std::vector<std::string>& v) {
+  std::string s;
+  for (const std::string& x : v) {
+    s += (s.empty() ? "" : ",") + x;
+  }
+  return s;
+}
 
 // The options that shape the results, as they would be typed (report.md's "Made by" line).
 std::string command_line(const EvalArgs& a) {
@@ -43,6 +56,17 @@ std::string command_line(const EvalArgs& a) {
   if (a.quick) c += " --quick";
   if (a.conditions != "all") c += " --conditions " + a.conditions;
   if (a.conditions != "paper") c += " --split " + a.split + " --bodies " + std::to_string(a.bodies);
+  if (a.conditions != "paper" && !a.motions.empty()) c += " --motions " + joined(a.motions);
+  if (a.conditions != "paper" && !a.windows_s.empty()) {
+    std::vector<std::string> w;
+    for (const double x : a.windows_s) {
+      char buf[32];
+      std::snprintf(buf, sizeof buf, "%g", x);
+      w.emplace_back(buf);
+    }
+    c += " --windows " + joined(w);
+  }
+  if (a.conditions != "paper" && !a.sources.empty()) c += " --sources " + joined(a.sources);
   if (a.conditions != "realistic" && (!a.quick || a.configurations_given)) {
     c += " --configurations " + std::to_string(a.configurations);
   }
@@ -147,6 +171,35 @@ int run_eval(const EvalArgs& a) {
       if (!a.quick) {
         ro.bodies = a.bodies;
       }
+      if (!a.motions.empty()) {
+        std::vector<RealisticMotion> keep;
+        for (const std::string& name : a.motions) {
+          bool found = false;
+          for (const RealisticMotion& m : realistic_motions()) {
+            if (m.name == name) {
+              keep.push_back(m);
+              found = true;
+            }
+          }
+          if (!found) {
+            throw std::invalid_argument("unknown realistic motion '" + name + "'");
+          }
+        }
+        ro.motions = keep;
+      }
+      if (!a.windows_s.empty()) {
+        ro.windows_s = a.windows_s;
+      }
+      if (!a.sources.empty()) {
+        ro.sources.clear();
+        for (const std::string& name : a.sources) {
+          sim::OrientationSource src{};
+          if (!sim::parse_orientation_source(name, &src)) {
+            throw std::invalid_argument("unknown orientation source '" + name + "'");
+          }
+          ro.sources.push_back(src);
+        }
+      }
       ro.threads = a.threads;
       auto bar = std::make_shared<ProgressBar>("realistic");
       ro.progress = [bar](std::size_t d, std::size_t t, const std::string& w) { bar->update(d, t, w); };
@@ -210,6 +263,18 @@ void add_eval_command(CLI::App& app) {
                   "3 orientation sources x this")
       ->check(CLI::Range(1, 1000))
       ->capture_default_str();
+  cmd->add_option("--motions", args->motions,
+                  "Realistic condition: only these motions (comma-separated: walk-0.8, walk-1.2, walk-1.6, run, "
+                  "sit-to-stand, squat, leg-swing, mixed, type1, type2; default: all)")
+      ->delimiter(',');
+  cmd->add_option("--windows", args->windows_s,
+                  "Realistic condition: only these window lengths in seconds (comma-separated; default: 10,20,30)")
+      ->delimiter(',')
+      ->check(CLI::Range(1.0, 600.0));
+  cmd->add_option("--sources", args->sources,
+                  "Realistic condition: only these orientation sources (comma-separated: 9d, 6d, mag-disturbed; "
+                  "default: all three)")
+      ->delimiter(',');
   cmd->add_option("--seed", args->seed, "Base seed of every simulated configuration")->capture_default_str();
   cmd->add_option("--threads", args->threads, "Worker threads")->check(CLI::Range(1, 256))->capture_default_str();
   cmd->add_flag("--no-plots", args->no_plots, "Skip the gnuplot figures");

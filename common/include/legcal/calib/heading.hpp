@@ -352,12 +352,16 @@ class HeadingCorrectedFrames {
 };
 
 /// How far each IMU's orientation disagrees with its gyro: over consecutive blocks of about 1 s, the angle between
-/// the orientation's own rotation across the block (q_k^-1 q_k+L) and the gyro's, integrated over the same samples,
-/// rms over the window, divided by the rms rotation angle of the gyro over the blocks. Near zero for orientations that
-/// integrate the gyro (any fusion filter; a block of a second is long against the smoothing and the sample-time
-/// shifts the preprocessing applies to the gyros but not to the orientations, and against filter output jitter);
-/// about 1 or more for orientations of another frame or convention, another sensor, or garbage. A constant heading
-/// offset does not show here (it is the joint constraint's business); a heading that wanders does, in proportion.
+/// the orientation's own rotation from the block's start to each sample of the block's second half
+/// (q_k^-1 q_k+j, L/2 <= j <= L) and the gyro's, integrated over the same samples, rms over the window, divided by
+/// the rms rotation angle of the gyro over the same spans. Near zero for orientations that integrate the gyro (any
+/// fusion filter; half a second and more is long against the smoothing and the sample-time shifts the preprocessing
+/// applies to the gyros but not to the orientations, and against filter output jitter); about 1 or more for
+/// orientations of another frame or convention, another sensor, or garbage. The spans end anywhere in the second
+/// half, not only at the block's end: a periodic motion whose period is the block length (a leg swing at 1 Hz)
+/// returns to its start orientation at the end of every block, and a ratio of two near-zero end-to-end turns called
+/// good orientations inconsistent. A constant heading offset does not show here (it is the joint constraint's
+/// business); a heading that wanders does, in proportion.
 template <typename S>
 struct OrientationGyroCheck {
   std::array<S, 3> mismatch{S(0), S(0), S(0)};
@@ -391,15 +395,15 @@ template <typename S>
         const S a = w.norm();
         const Quat<S> step = a > S(0) ? Quat<S>(Eigen::AngleAxis<S>(a, w / a)) : Quat<S>::Identity();
         integrated[s] = (integrated[s] * step).normalized();
+        if (2 * (i - k) >= lag) {
+          const Quat<S> dq = first.imu[s].q_gs.conjugate() * cur.imu[s].q_gs;
+          const S e = angle_of(integrated[s].conjugate() * dq);
+          const S g = angle_of(integrated[s]);
+          err[s] += e * e;
+          ref[s] += g * g;
+        }
       }
       prev = cur;
-    }
-    for (std::size_t s = 0; s < 3; ++s) {
-      const Quat<S> dq = first.imu[s].q_gs.conjugate() * prev.imu[s].q_gs;
-      const S e = angle_of(integrated[s].conjugate() * dq);
-      const S g = angle_of(integrated[s]);
-      err[s] += e * e;
-      ref[s] += g * g;
     }
   }
   for (std::size_t s = 0; s < 3; ++s) {
