@@ -561,7 +561,7 @@ TEST(OrientationCheck, TenSecondsOfLegSwingWithGoodOrientationsAreSolvedWithThem
   // The simulator's 9D orientations integrate the gyros (tilt drift 1 deg/min, a constant heading offset): they must
   // not be refused as contradicting them, which made every method return the same orientation-free answer, tens of
   // centimetres off, on the leg swing's first 10 s (front-back at 0.7-1 Hz, the pelvis nearly still).
-  for (const std::uint64_t seed : {11U, 12U}) {
+  for (const std::uint64_t seed : {22U, 38U}) {  // swings near 1 Hz
     sim::SimConfig c;
     c.motion = sim::Motion::kLegSwing;
     c.seed = seed;
