@@ -46,6 +46,7 @@ class Browser:
 
         args = [exe, "--headless", "--remote-debugging-pipe", "--user-data-dir=" + profile, "--no-first-run",
                 "--no-default-browser-check", "--disable-gpu", "--disable-extensions", "--disable-sync",
+                "--disable-dev-shm-usage",  # containers give /dev/shm 64 MB
                 "--window-size=1400,1000", "about:blank"]
         if os.geteuid() == 0:
             args.insert(1, "--no-sandbox")  # chromium refuses to run as root with its sandbox
