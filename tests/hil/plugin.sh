@@ -69,15 +69,15 @@ esac
 # recording ended before a window was whole), so there the hub clock runs at half those speeds (classic CAN stays
 # at 1x). The guest's one CPU also runs legcald's solve right before the push, so the hub overruns in bursts there
 # and SetLeverArms went unanswered within 4 x 500 ms. legcald is configured as for a slow host (keys of
-# host/daemon/README.md): Acks may take 2 s, and gaps of up to 0.2 s of lost samples are interpolated instead of
-# restarting the window. Losses are still counted and printed.
+# host/daemon/README.md): Acks may take 2 s (the interpolation of gaps up to 0.2 s is set for every guest run below).
+# Losses are still counted and printed.
 slow_guest=""
 if grep -q __asan_init "$hub" 2>/dev/null; then
   case "$kind" in
     can_fd) speed=1 ;;
     hidraw | libusb | uhid) speed=0.5 ;;
   esac
-  slow_guest=$'command_timeout_ms = 2000\nmax_interpolated_gap = 20'
+  slow_guest=$'command_timeout_ms = 2000'
 fi
 sim_dir=off
 [ "$kind" = local ] && sim_dir="$dir/sim"
@@ -95,9 +95,14 @@ max_window_s = 60
 # on the hub's fused stream of the simulated suit it stays far below the gate's accuracy (a knee 2 sigma of tens of
 # centimetres against millimetres solved): the window ends at window_s and the gate alone decides the push.
 excitation_target = 0
-# The honest 2 sigma on a hub's stream is pessimistic (docs/uncertainty.md): the push path is tested with a gate
-# that asks for 20 cm, as in tests/cli/daemon.sh.
-gate_max_2sigma_m = 0.2
+# These runs test the device path, not the gate (tests/unit and tests/cli/daemon.sh do): the honest 2 sigma of an
+# 8 s window of the real x-io recording through the hub is 13-21 cm (the pelvis barely turns), so the push path is
+# tested with a gate that asks for 50 cm.
+gate_max_2sigma_m = 0.5
+# The guest's one emulated CPU runs the hub, legcald and the kernel's stack: the hub overruns in bursts (a faults
+# run on uhid lost 109 samples in bursts, and no 8 s stretch without a gap over 5 samples was left before the
+# recording ended). Gaps of up to 0.2 s are interpolated instead of restarting the window; losses are still counted.
+max_interpolated_gap = 20
 log_level = debug
 $slow_guest
 EOF
