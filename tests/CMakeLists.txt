@@ -44,8 +44,8 @@ if(LEGCAL_FUZZ)
   add_subdirectory(fuzz)
 else()
   foreach(t IN ITEMS fuzz_hid_report fuzz_can_reassembly fuzz_recording_reader fuzz_csv_reader fuzz_local_transport
-                 fuzz_control_request fuzz_daemon_config fuzz_hub_commands fuzz_hidraw_sysfs fuzz_xio_csv
-                 fuzz_qmt_arrays)
+                 fuzz_control_request fuzz_http_action fuzz_daemon_config fuzz_hub_commands fuzz_hidraw_sysfs
+                 fuzz_xio_csv fuzz_qmt_arrays)
     add_test(NAME fuzz.${t} COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/run_fuzz.sh ${t} --bin
                                     ${CMAKE_CURRENT_BINARY_DIR}/fuzz/${t})
     set_tests_properties(fuzz.${t} PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 180)
@@ -61,6 +61,19 @@ endif()
 add_test(NAME cli.daemon_metrics COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/metrics.sh $<TARGET_FILE:legcald>
          $<TARGET_FILE:legcal> $<TARGET_FILE:legcal-hub-sim>)
 set_tests_properties(cli.daemon_metrics PROPERTIES TIMEOUT 120)
+
+# The dashboard's HTTP API without a browser: the token, the status JSON, and what the write actions refuse.
+add_test(NAME cli.dashboard_api COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/dashboard_api.sh $<TARGET_FILE:legcald>
+         $<TARGET_FILE:legcal> $<TARGET_FILE:legcal-hub-sim>)
+set_tests_properties(cli.dashboard_api PROPERTIES TIMEOUT 120)
+
+# legcald's dashboard in Debian's chromium, headless (tests/browser/dashboard.py: the DevTools protocol on a pipe):
+# the suit appears, the meter moves, a write without the token is refused, a calibration from the page's button
+# ends verified. Skipped (77) without chromium unless LEGCAL_REQUIRE_BROWSER=1 (tools/run test sets it and installs
+# chromium). The screenshot of the run: dashboard.png in the build directory.
+add_test(NAME browser.dashboard COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/browser/dashboard.py $<TARGET_FILE:legcald>
+                                        $<TARGET_FILE:legcal-hub-sim> ${CMAKE_BINARY_DIR}/dashboard.png)
+set_tests_properties(browser.dashboard PROPERTIES LABELS browser SKIP_RETURN_CODE 77 TIMEOUT 120)
 
 # legcald end to end: the daemon, the firmware's sim board (legcal-hub-sim) on the local transport, and the CLI
 # (tests/cli/daemon.sh); the fake hub (tools/fakehub) only for the read-back mismatch the firmware cannot produce.

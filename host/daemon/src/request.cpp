@@ -29,7 +29,7 @@ const std::map<std::string, std::map<std::string, char>>& schema() {
 
 }  // namespace
 
-Expected<Request, BadRequest> parse_request(const std::string& line) {
+Expected<nlohmann::ordered_json, BadRequest> parse_json_strict(const std::string& text) {
   bool duplicate = false;
   std::string duplicate_key;
   std::vector<std::set<std::string>> keys;
@@ -47,22 +47,31 @@ Expected<Request, BadRequest> parse_request(const std::string& line) {
     }
     return true;
   };
-  ordered_json j = ordered_json::parse(line, cb, false);
+  ordered_json j = ordered_json::parse(text, cb, false);
   if (j.is_discarded()) {
     return make_unexpected(BadRequest{"bad_request", "not a JSON object"});
   }
   if (!j.is_object()) {
     return make_unexpected(BadRequest{"bad_request", "a request is a JSON object"});
   }
+  if (duplicate) {
+    return make_unexpected(BadRequest{"bad_request", "key '" + duplicate_key + "' given twice"});
+  }
+  return j;
+}
+
+Expected<Request, BadRequest> parse_request(const std::string& line) {
+  auto parsed = parse_json_strict(line);
+  if (!parsed) {
+    return make_unexpected(parsed.error());
+  }
+  ordered_json& j = *parsed;
   Request r;
   if (j.contains("id")) {
     if (!j["id"].is_string() && !j["id"].is_number_integer()) {
       return make_unexpected(BadRequest{"bad_request", "'id' must be a string or an integer"});
     }
     r.id = j["id"];
-  }
-  if (duplicate) {
-    return make_unexpected(BadRequest{"bad_request", "key '" + duplicate_key + "' given twice"});
   }
   if (!j.contains("cmd") || !j["cmd"].is_string()) {
     return make_unexpected(BadRequest{"bad_request", "missing string 'cmd'"});
@@ -104,6 +113,32 @@ Expected<Request, BadRequest> parse_request(const std::string& line) {
     }
   }
   return r;
+}
+
+Expected<std::string, BadRequest> http_action_line(const std::string& action, const std::string& device,
+                                                   const std::string& body) {
+  if (action != "calibrate" && action != "push" && action != "cancel") {
+    return make_unexpected(BadRequest{"unknown_command", "unknown action '" + action + "'"});
+  }
+  ordered_json r = {{"cmd", action}, {"device", device}};
+  if (!body.empty()) {
+    auto parsed = parse_json_strict(body);
+    if (!parsed) {
+      return make_unexpected(parsed.error());
+    }
+    for (auto it = parsed->begin(); it != parsed->end(); ++it) {
+      if (action != "calibrate" || (it.key() != "window_s" && it.key() != "push")) {
+        return make_unexpected(BadRequest{"bad_request", "unknown key '" + it.key() + "' for " + action});
+      }
+      r[it.key()] = *it;
+    }
+  }
+  std::string line = r.dump();
+  const auto checked = parse_request(line);
+  if (!checked) {
+    return make_unexpected(checked.error());
+  }
+  return line;
 }
 
 }  // namespace legcal::daemon
