@@ -264,6 +264,35 @@ TEST(Gate, OrientationsThatDoNotTurnWithTheGyroAreInconsistent) {
   EXPECT_NEAR(g.hip.orientation_gyro_mismatch, 1.0, 1e-6);
 }
 
+// A hinge knee's along-axis shift (both knee lever arms along the axis) is unobservable: a wide sigma there alone
+// does not keep the knee from ok, the same sigma across the axis does, and a knee that is not a hinge is judged in
+// every direction.
+TEST(Gate, AHingeKneeIsJudgedAcrossItsAxis) {
+  auto r = good_result();
+  r.knee_axis_b = Vec3<double>(0.0, 0.0, 1.0);
+  r.knee_axis_c = Vec3<double>(0.0, 0.6, 0.8);
+  r.knee_is_hinge = true;
+  VecN<double, 6> along;
+  along << r.knee_axis_b, r.knee_axis_c;
+  along.normalize();
+  r.covariance_m2.block<6, 6>(6, 6) += 0.05 * 0.05 * along * along.transpose();  // 2 sigma 10 cm along the axis
+  auto g = gate(r);
+  EXPECT_TRUE(g.knee.ok()) << g.knee.accuracy_2sigma_m;
+  EXPECT_NEAR(g.knee.accuracy_2sigma_m, 0.004, 1e-6);
+  r.knee_is_hinge = false;
+  g = gate(r);
+  EXPECT_EQ(g.knee.verdict, calib::Verdict::kNeedsMoreMotion);
+  EXPECT_NEAR(g.knee.accuracy_2sigma_m, 2.0 * std::sqrt(0.002 * 0.002 + 0.05 * 0.05), 1e-6);
+  r = good_result();
+  r.knee_axis_b = Vec3<double>(0.0, 0.0, 1.0);
+  r.knee_axis_c = Vec3<double>(0.0, 0.6, 0.8);
+  r.knee_is_hinge = true;
+  r.covariance_m2(6, 6) += 0.05 * 0.05;  // l_nB.x, across the axis
+  g = gate(r);
+  EXPECT_EQ(g.knee.verdict, calib::Verdict::kNeedsMoreMotion);
+  EXPECT_TRUE(g.hip.ok());
+}
+
 TEST(Gate, AnImpossibleThighOrLeverArmIsImplausible) {
   auto r = good_result();
   r.lever.l_nb_m = Vec3<double>(-0.10, 0.01, 0.06);  // thigh 0.10 m

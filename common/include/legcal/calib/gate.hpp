@@ -9,7 +9,8 @@
 //   needs_more_motion  consistent but not accurate enough: the joint's worst 2-sigma (largest eigenvalue of its
 //                      6 x 6 block of the reported covariance) exceeds max_2sigma_m, or the window was too short
 //                      for an uncertainty at all; with the movement to add
-//   ok                 none of the above: the joint's lever arms are within max_2sigma_m (2 sigma, worst direction)
+//   ok                 none of the above: the joint's lever arms are within max_2sigma_m (2 sigma, worst direction;
+//                      for a hinge knee, the worst direction across its axis: the along-axis part is unobservable)
 // The reported covariance is calib/uncertainty.hpp's; the live excitation meter reads the same sigma.
 #pragma once
 
@@ -22,6 +23,7 @@
 #include "legcal/calib/heading.hpp"
 #include "legcal/frame_view.hpp"
 #include "legcal/kinematics/kinematics.hpp"
+#include "legcal/models/hinge.hpp"
 
 namespace legcal::calib {
 
@@ -138,8 +140,15 @@ template <typename S>
 void judge_joint(const CalibResult<S>& r, int first, const S mismatch, const GateOptions<S>& o,
                  JointGate<S>* g) noexcept {
   g->orientation_gyro_mismatch = mismatch;
-  // Accuracy: worst direction of the joint's block.
-  const MatN<S, 6> block = r.covariance_m2.template block<6, 6>(first, first);
+  // Accuracy: worst direction of the joint's block. A hinge knee's along-axis direction is left out: no motion
+  // of a hinge observes it, the kinematic chain does not depend on it (both lever arms shift along the same axis),
+  // and the result reports it apart (knee_along_axis_sigma_m); what ok promises is the observable part.
+  MatN<S, 6> block = r.covariance_m2.template block<6, 6>(first, first);
+  if (first == 6 && r.knee_is_hinge && r.knee_axis_b.squaredNorm() > S(0) && r.knee_axis_c.squaredNorm() > S(0)) {
+    const VecN<S, 6> d = models::hinge_null_direction(r.knee_axis_b, r.knee_axis_c).template tail<6>();
+    const MatN<S, 6> p = MatN<S, 6>::Identity() - d * d.transpose();
+    block = p * block * p;
+  }
   bool finite = r.uncertainty_ok && block.allFinite();
   for (int i = first; i < first + 6; ++i) {
     const S s = r.std_m.stacked()(i);
